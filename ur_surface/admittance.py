@@ -63,8 +63,10 @@ case the same for ``q`` and ``-q``).
 A step with a non-finite input, a bad ``dt`` or a singular ``M + h/2 D + h^2/4 K`` is refused: it
 returns a status, the state is left exactly as it was, and the loop must treat it as a fault.
 
-Per tick: the step works on Python floats (faster than numpy on 3x3 matrices), allocates no
-arrays, and writes into preallocated state arrays.
+Per tick: the step works on Python floats (faster than numpy on 3x3 matrices) and allocates no
+arrays; the state is held as tuples of floats. :meth:`Admittance.step_aligned_floats` and
+:meth:`Admittance.compliant_pose_floats` are the float-only path of the servo loop; the array
+properties (``x_e`` ... ``R_e``) are read-only copies built when read.
 """
 
 from __future__ import annotations
@@ -74,7 +76,7 @@ import math
 
 import numpy as np
 
-from ur_surface.geometry import matrix_from_quat, quat_from_matrix
+from ur_surface.geometry import matrix_from_quat, quat_from_matrix, quat_wxyz_multiply
 
 __all__ = ["Admittance", "AdmittanceStatus", "wrench_error"]
 
@@ -176,6 +178,12 @@ def _aligned_rate(nx, ny, nz, n2, mf, mc, df, dc, kf, kc, v0x, v0y, v0z, g0, g1,
     return bx * isf + u * nx, by * isf + u * ny, bz * isf + u * nz, det
 
 
+def _read_only(values) -> np.ndarray:
+    arr = np.array(values, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
 class Admittance:
     """Position (eq. 16) and quaternion orientation (ref. [21]) admittance, one step per tick.
 
@@ -193,44 +201,41 @@ class Admittance:
     MAX_DT = 1.0  #: [s] larger steps are refused (a stalled loop)
 
     def __init__(self) -> None:
-        self._x = np.zeros(3)
-        self._xd = np.zeros(3)
-        self._q = np.array([0.0, 0.0, 0.0, 1.0])
-        self._w = np.zeros(3)
-        self._Re = np.eye(3)
-        self._views = []
-        for arr in (self._x, self._xd, self._q, self._w, self._Re):
-            view = arr.view()
-            view.flags.writeable = False
-            self._views.append(view)
+        # the state, as floats (base frame): x_e, xd_e, q_e (x, y, z, w), omega_e
+        self._xs = (0.0, 0.0, 0.0)
+        self._vs = (0.0, 0.0, 0.0)
+        self._qs = (0.0, 0.0, 0.0, 1.0)
+        self._ws = (0.0, 0.0, 0.0)
         self._status = AdmittanceStatus.INITIAL
         self.reset()
 
     # --- state ------------------------------------------------------------------------------
     @property
     def x_e(self) -> np.ndarray:
-        """Position offset ``x_c - x_d`` (3,) [m], base frame (read-only view)."""
-        return self._views[0]
+        """Position offset ``x_c - x_d`` (3,) [m], base frame (read-only copy)."""
+        return _read_only(self._xs)
 
     @property
     def xd_e(self) -> np.ndarray:
-        """Rate of the position offset (3,) [m/s], base frame (read-only view)."""
-        return self._views[1]
+        """Rate of the position offset (3,) [m/s], base frame (read-only copy)."""
+        return _read_only(self._vs)
 
     @property
     def q_e(self) -> np.ndarray:
         """Orientation offset ``R_c R_d^T`` as a scalar-last unit quaternion (4,) (read-only)."""
-        return self._views[2]
+        return _read_only(self._qs)
 
     @property
     def omega_e(self) -> np.ndarray:
         """Angular velocity of the orientation offset (3,) [rad/s], base frame (read-only)."""
-        return self._views[3]
+        return _read_only(self._ws)
 
     @property
     def R_e(self) -> np.ndarray:  # noqa: N802 (the paper's name)
-        """Orientation offset ``R_c R_d^T`` (3, 3), base frame (read-only view)."""
-        return self._views[4]
+        """Orientation offset ``R_c R_d^T`` (3, 3), base frame (read-only copy)."""
+        R = matrix_from_quat(self._qs)
+        R.flags.writeable = False
+        return R
 
     @property
     def status(self) -> AdmittanceStatus:
@@ -269,11 +274,10 @@ class Admittance:
             ):
                 raise ValueError(f"R_e must be a rotation matrix, got {R_e!r}")
             q = quat_from_matrix(R)
-        self._x[:] = x
-        self._xd[:] = xd
-        self._w[:] = w
-        self._q[:] = q
-        matrix_from_quat(self._q, out=self._Re)
+        self._xs = tuple(x.tolist())
+        self._vs = tuple(xd.tolist())
+        self._ws = tuple(w.tolist())
+        self._qs = tuple(q.tolist())
         self._status = AdmittanceStatus.INITIAL
 
     # --- the per-tick call ------------------------------------------------------------------
@@ -318,8 +322,8 @@ class Admittance:
             fx, fy, fz, mx, my, mz = wrench_error_base.tolist()
 
             # position: trapezoidal rule on eq. 16
-            x0x, x0y, x0z = self._x.tolist()
-            v0x, v0y, v0z = self._xd.tolist()
+            x0x, x0y, x0z = self._xs
+            v0x, v0y, v0z = self._vs
             K = Kp.tolist()
             (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = K
             v1x, v1y, v1z, det_p = _implicit_rate(
@@ -331,8 +335,8 @@ class Admittance:
             )
 
             # orientation: elastic torque 2 E^T Ko eps at the start of the step
-            ex, ey, ez, eta = self._q.tolist()
-            w0x, w0y, w0z = self._w.tolist()
+            ex, ey, ez, eta = self._qs
+            w0x, w0y, w0z = self._ws
             K = Ko.tolist()
             (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = K
             yx = k00 * ex + k01 * ey + k02 * ez
@@ -374,6 +378,28 @@ class Admittance:
         arrays. ``n_base`` (3,) is normalised here (non-zero). Refusals as in :meth:`step`.
         """
         try:
+            fx, fy, fz, mx, my, mz = wrench_error_base.tolist()
+            nx, ny, nz = n_base.tolist()
+        except (AttributeError, TypeError, ValueError):
+            raise ValueError(
+                "Admittance.step_aligned: wrench_error_base must be a (6,) ndarray, n_base a "
+                "non-zero (3,) ndarray and each gain set six numbers"
+            ) from None
+        return self.step_aligned_floats(fx, fy, fz, mx, my, mz, nx, ny, nz,
+                                        position_gains, orientation_gains, dt)
+
+    def step_aligned_floats(
+        self,
+        fx: float, fy: float, fz: float, mx: float, my: float, mz: float,
+        nx: float, ny: float, nz: float,
+        position_gains: tuple[float, float, float, float, float, float],
+        orientation_gains: tuple[float, float, float, float, float, float],
+        dt: float,
+    ) -> AdmittanceStatus:
+        """:meth:`step_aligned` on floats: the wrench error ``[f_e; mu_e]`` [N, Nm] and the
+        normal ``n`` (non-zero; normalised here), base frame. The servo loop's path (no array is
+        read or written)."""
+        try:
             if not 0.0 < dt <= self.MAX_DT:
                 self._status = AdmittanceStatus.BAD_DT
                 return self._status
@@ -382,13 +408,11 @@ class Admittance:
             return self._status
         h = float(dt)
         try:
-            fx, fy, fz, mx, my, mz = wrench_error_base.tolist()
-            nx, ny, nz = n_base.tolist()
             pmf, pmc, pdf, pdc, pkf, pkc = position_gains
             omf, omc, odf, odc, okf, okc = orientation_gains
             n2 = nx * nx + ny * ny + nz * nz
-            x0x, x0y, x0z = self._x.tolist()
-            v0x, v0y, v0z = self._xd.tolist()
+            x0x, x0y, x0z = self._xs
+            v0x, v0y, v0z = self._vs
             # position: g = f - K x0 with K x = k_f x + (k_c - k_f)(n.x) n / |n|^2
             kd = (pkc - pkf) * (nx * x0x + ny * x0y + nz * x0z) / n2
             v1x, v1y, v1z, det_p = _aligned_rate(
@@ -397,8 +421,8 @@ class Admittance:
                 fz - (pkf * x0z + kd * nz), h,
             )
             # orientation: y = Ko eps, g = mu - 2 (eta y + eps x y)
-            ex, ey, ez, eta = self._q.tolist()
-            w0x, w0y, w0z = self._w.tolist()
+            ex, ey, ez, eta = self._qs
+            w0x, w0y, w0z = self._ws
             kd = (okc - okf) * (nx * ex + ny * ey + nz * ez) / n2
             yx, yy, yz = okf * ex + kd * nx, okf * ey + kd * ny, okf * ez + kd * nz
             w1x, w1y, w1z, det_o = _aligned_rate(
@@ -408,7 +432,7 @@ class Admittance:
                 mz - 2.0 * (eta * yz + ex * yy - ey * yx),
                 h,
             )
-        except (AttributeError, TypeError, ValueError, ZeroDivisionError):
+        except (TypeError, ValueError, ZeroDivisionError):
             raise ValueError(
                 "Admittance.step_aligned: wrench_error_base must be a (6,) ndarray, n_base a "
                 "non-zero (3,) ndarray and each gain set six numbers"
@@ -431,14 +455,8 @@ class Admittance:
             return self._status
 
         a = 0.5 * h
-        xx = self._x
-        xx[0] = x0x + a * (v0x + v1x)
-        xx[1] = x0y + a * (v0y + v1y)
-        xx[2] = x0z + a * (v0z + v1z)
-        xd = self._xd
-        xd[0] = v1x
-        xd[1] = v1y
-        xd[2] = v1z
+        self._xs = (x0x + a * (v0x + v1x), x0y + a * (v0y + v1y), x0z + a * (v0z + v1z))
+        self._vs = (v1x, v1y, v1z)
 
         # q1 = Exp(h/2 (w0 + w1)) * q0, renormalised
         px, py, pz = a * (w0x + w1x), a * (w0y + w1y), a * (w0z + w1z)
@@ -455,16 +473,8 @@ class Admittance:
         qz = dw * ez + dx * ey - dy * ex + dz * eta
         qw = dw * eta - dx * ex - dy * ey - dz * ez
         inv = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-        q = self._q
-        q[0] = qx * inv
-        q[1] = qy * inv
-        q[2] = qz * inv
-        q[3] = qw * inv
-        w = self._w
-        w[0] = w1x
-        w[1] = w1y
-        w[2] = w1z
-        matrix_from_quat(q, out=self._Re)
+        self._qs = (qx * inv, qy * inv, qz * inv, qw * inv)
+        self._ws = (w1x, w1y, w1z)
         self._status = AdmittanceStatus.OK
         return self._status
 
@@ -494,6 +504,16 @@ class Admittance:
         """
         position_out = np.empty(3) if position_out is None else position_out
         R_out = np.empty((3, 3)) if R_out is None else R_out
-        np.add(position_d_base, self._x, out=position_out)
-        np.matmul(self._Re, R_d_base, out=R_out)
+        np.add(position_d_base, self._xs, out=position_out)
+        np.matmul(matrix_from_quat(self._qs), R_d_base, out=R_out)
         return position_out, R_out
+
+    def compliant_pose_floats(
+        self, px: float, py: float, pz: float, q_d_wxyz: tuple[float, float, float, float]
+    ) -> tuple[float, float, float, tuple[float, float, float, float]]:
+        """:meth:`compliant_pose` on floats: ``x_c = x_d + x_e`` [m] and ``q_c = q_e q_d``
+        (unit quaternions ``(w, x, y, z)``, scalar-first like :mod:`ur_surface.geometry`'s
+        tuple helpers), base frame. Returns ``(x, y, z, q_c)``."""
+        ex, ey, ez = self._xs
+        x, y, z, w = self._qs
+        return px + ex, py + ey, pz + ez, quat_wxyz_multiply((w, x, y, z), q_d_wxyz)

@@ -32,16 +32,18 @@ import math
 
 import numpy as np
 
-from ur_surface.admittance import Admittance, AdmittanceStatus, wrench_error
+from ur_surface.admittance import Admittance, AdmittanceStatus
 from ur_surface.config import ControllerConfig, EstimatorConfig
 from ur_surface.estimators import Estimator, UpdateStatus, make_estimator
 from ur_surface.geometry import (
     align_gain_matrix,
-    align_z_to_vector,
+    align_z_quat_wxyz,
     closest_rotvec,
     contact_point_velocity,
+    matrix_from_quat,
     matrix_from_rotvec,
-    rotvec_from_matrix,
+    quat_wxyz_from_rotvec,
+    rotvec_from_quat_wxyz,
 )
 
 __all__ = ["AdaptiveAdmittanceController", "ControllerStatus", "continuous_rotvec"]
@@ -106,20 +108,16 @@ class AdaptiveAdmittanceController:
         # any finite R), so R_tcp_base is only computed when somebody reads it
         self._zero_offset = not np.any(self.contact_offset_tcp)
         self._R_tcp = np.eye(3)
-        self._rotvec_tcp = np.zeros(3)  # rotation vector of the last measured pose
+        self._rotvec_tcp = (0.0, 0.0, 0.0)  # rotation vector of the last measured pose
         self._R_tcp_stale = False
-        self._I3 = np.eye(3)
         self.contact_velocity_base = np.zeros(3)  #: eq. 2 [m/s] of the last tick
-        self.R_d_base = np.eye(3)  #: desired orientation after Algorithm 1
-        self.f_d_base = np.zeros(3)  #: desired force the tool applies [N]
-        self.wrench_error_base = np.zeros(6)  #: [f_e; mu_e] [N, Nm]
-        self.position_c_base = np.zeros(3)  #: compliant position [m]
-        self.R_c_base = np.eye(3)  #: compliant orientation
+        #: desired orientation after Algorithm 1, unit quaternion (w, x, y, z), base frame
+        self.q_d_wxyz = (1.0, 0.0, 0.0, 0.0)
+        #: compliant orientation R_c = R_e R_d of the last :meth:`admit`, (w, x, y, z)
+        self.q_c_wxyz = (1.0, 0.0, 0.0, 0.0)
         self.desired_pose_base = np.zeros(6)  #: x_d + rotvec(R_d) [m, rad], for the log
-        self._z_target = np.zeros(3)
         self._last_rotvec_c = (0.0, 0.0, 0.0)  # continuity references (floats)
         self._last_rotvec_d = (0.0, 0.0, 0.0)
-        self._rv = np.zeros(3)  # scratch: a rotation vector
         self.status = ControllerStatus.OK
 
     # --- set-up (not per tick) --------------------------------------------------------------
@@ -130,6 +128,13 @@ class AdaptiveAdmittanceController:
             matrix_from_rotvec(self._rotvec_tcp, out=self._R_tcp)
             self._R_tcp_stale = False
         return self._R_tcp
+
+    @property
+    def R_d_base(self) -> np.ndarray:  # noqa: N802 (the project's frame naming)
+        """Desired orientation (3, 3) after the last :meth:`align` (Algorithm 1), base frame
+        (a new array; the tick keeps it as the quaternion :attr:`q_d_wxyz`)."""
+        w, x, y, z = self.q_d_wxyz
+        return matrix_from_quat((x, y, z, w))
 
     @property
     def normal(self) -> np.ndarray:
@@ -158,6 +163,7 @@ class AdaptiveAdmittanceController:
         p_d = pose[:3] if position_d_base is None else np.asarray(position_d_base, dtype=float)
         self.admittance.reset(x_e=pose[:3] - p_d, R_e=R_act @ self.R_d_base.T)
         self._last_rotvec_c = self._last_rotvec_d = tuple(float(v) for v in pose[3:6])
+        self.q_c_wxyz = quat_wxyz_from_rotvec(*self._last_rotvec_c)
         self.desired_pose_base[:3] = p_d
         self.desired_pose_base[3:] = pose[3:6]
         self.status = ControllerStatus.OK
@@ -167,20 +173,23 @@ class AdaptiveAdmittanceController:
         self, tcp_pose_base: np.ndarray, tcp_speed_base: np.ndarray, out: np.ndarray | None = None
     ) -> np.ndarray:
         """Eq. 2: ``p_c_dot = p_e_dot + S(w) R_e e_r`` (3,) [m/s], base frame."""
+        out = self.contact_velocity_base if out is None else out
         if self._zero_offset:
-            p = tcp_pose_base
+            p, t = tcp_pose_base, tcp_speed_base
             _, _, _, rx, ry, rz = p.tolist() if type(p) is np.ndarray else [float(c) for c in p]
-            rv = self._rotvec_tcp
-            rv[0], rv[1], rv[2] = rx, ry, rz
+            vx, vy, vz, wx, wy, wz = t.tolist() if type(t) is np.ndarray else [
+                float(c) for c in t]
+            self._rotvec_tcp = (rx, ry, rz)
             self._R_tcp_stale = True
-            # R multiplies e_r = 0: any finite rotation gives the same (exact) result; a
-            # non-finite pose still makes v_c NaN, as the full eq. 2 does
-            R = self._I3 if math.isfinite(rx + ry + rz) else self.R_tcp_base
+            if math.isfinite(rx + ry + rz + wx + wy + wz):
+                # e_r = 0: S(w) R e_r = 0 exactly for any finite R and w
+                out[0], out[1], out[2] = vx, vy, vz
+            else:  # the full eq. 2, so that a non-finite pose or twist gives NaN as it does
+                contact_point_velocity(t, self.R_tcp_base, self.contact_offset_tcp, out=out)
         else:
             R = matrix_from_rotvec(tcp_pose_base[3:6], out=self._R_tcp)
             self._R_tcp_stale = False
-        out = self.contact_velocity_base if out is None else out
-        contact_point_velocity(tcp_speed_base, R, self.contact_offset_tcp, out=out)
+            contact_point_velocity(tcp_speed_base, R, self.contact_offset_tcp, out=out)
         if out is not self.contact_velocity_base:
             self.contact_velocity_base[:] = out
         return out
@@ -197,11 +206,8 @@ class AdaptiveAdmittanceController:
 
     def align(self, R_ref_base: np.ndarray) -> None:
         """Algorithm 1 (tool z to ``-n_hat``, closest to ``R_ref_base``) and Algorithm 2 (gains)."""
-        n = self.estimator.normal
-        z = self._z_target
-        nx, ny, nz = n.tolist()
-        z[0], z[1], z[2] = -nx, -ny, -nz
-        align_z_to_vector(z, R_ref_base, out=self.R_d_base)
+        nx, ny, nz = self.estimator.normal.tolist()
+        self.q_d_wxyz = align_z_quat_wxyz(-nx, -ny, -nz, R_ref_base)
         # Algorithm 2 is applied inside the admittance step in closed form (step_aligned): the
         # matrices are never built per tick; :attr:`gains` builds them for whoever reads them
 
@@ -230,30 +236,26 @@ class AdaptiveAdmittanceController:
         Returns ``ADMITTANCE_REFUSED`` (``out`` untouched) when the step is refused.
         """
         nx, ny, nz = self.estimator.normal.tolist()
-        f_d = self.f_d_base
-        f_d[0], f_d[1], f_d[2] = -f_desired * nx, -f_desired * ny, -f_desired * nz
-        w_err = self.wrench_error_base
-        wrench_error(wrench_ext_base, f_d, out=w_err)
+        fx, fy, fz, mx, my, mz = wrench_ext_base.tolist()
         adm = self.admittance
-        status = adm.step_aligned(
-            w_err, self.estimator.normal, self._position_gains, self._orientation_gains, dt
-        )  # eq. 16 with Algorithm 2's gains
+        # eq. 16's input [f_e; mu_e] (admittance.wrench_error): f_e = f_d + wrench_ext[:3] with
+        # f_d = -f_desired n_hat, mu_e = wrench_ext[3:]; gains aligned by Algorithm 2
+        status = adm.step_aligned_floats(
+            fx - f_desired * nx, fy - f_desired * ny, fz - f_desired * nz, mx, my, mz,
+            nx, ny, nz, self._position_gains, self._orientation_gains, dt,
+        )
         if status is not _ADMITTANCE_OK:
             self.status = ControllerStatus.ADMITTANCE_REFUSED
             return self.status
-        p_c = self.position_c_base
-        adm.compliant_pose(position_d_base, self.R_d_base, p_c, self.R_c_base)
-        rv = self._rv
-        out[0], out[1], out[2] = p_c.tolist()
-        rotvec_from_matrix(self.R_c_base, out=rv)
-        rx, ry, rz = rv.tolist()
-        rx, ry, rz = self._last_rotvec_c = closest_rotvec(rx, ry, rz, *self._last_rotvec_c)
+        px, py, pz = position_d_base.tolist()
+        q_d = self.q_d_wxyz
+        out[0], out[1], out[2], q_c = adm.compliant_pose_floats(px, py, pz, q_d)
+        self.q_c_wxyz = q_c
+        rx, ry, rz = self._last_rotvec_c = rotvec_from_quat_wxyz(q_c, *self._last_rotvec_c)
         out[3], out[4], out[5] = rx, ry, rz
         d = self.desired_pose_base
-        d[:3] = position_d_base
-        rotvec_from_matrix(self.R_d_base, out=rv)
-        rx, ry, rz = rv.tolist()
-        rx, ry, rz = self._last_rotvec_d = closest_rotvec(rx, ry, rz, *self._last_rotvec_d)
+        d[0], d[1], d[2] = px, py, pz
+        rx, ry, rz = self._last_rotvec_d = rotvec_from_quat_wxyz(q_d, *self._last_rotvec_d)
         d[3], d[4], d[5] = rx, ry, rz
         return self.status
 

@@ -29,6 +29,7 @@ import numpy as np
 __all__ = [
     "ALIGN_DEGENERATE_SIN",
     "align_gain_matrix",
+    "align_z_quat_wxyz",
     "align_z_to_vector",
     "closest_rotvec",
     "contact_point_velocity",
@@ -39,6 +40,7 @@ __all__ = [
     "quat_multiply",
     "quat_wxyz_angle",
     "quat_wxyz_from_rotvec",
+    "quat_wxyz_multiply",
     "quat_wxyz_slerp_toward",
     "quat_wxyz_z_axis",
     "riemannian_gradient",
@@ -280,12 +282,31 @@ def align_z_to_vector(
     """
     z = z_target_base
     zx, zy, zz = z.tolist() if type(z) is np.ndarray else [float(c) for c in z]
+    xx, xy, xz, bx, by, bz, zx, zy, zz = _align_z_axes(zx, zy, zz, R_ref_base)
+    out = _mat_out(out)
+    out[0, 0], out[1, 0], out[2, 0] = xx, xy, xz
+    out[0, 1], out[1, 1], out[2, 1] = bx, by, bz
+    out[0, 2], out[1, 2], out[2, 2] = zx, zy, zz
+    return out
+
+
+def align_z_quat_wxyz(
+    zx: float, zy: float, zz: float, R_ref_base: np.ndarray
+) -> tuple[float, float, float, float]:
+    """Algorithm 1 (:func:`align_z_to_vector`) on floats, returning the unit quaternion
+    ``(w, x, y, z)`` (``w >= 0``) of the aligned rotation instead of its matrix; base frame."""
+    xx, xy, xz, bx, by, bz, zx, zy, zz = _align_z_axes(zx, zy, zz, R_ref_base)
+    x, y, z, w = _quat_from_elements(xx, bx, zx, xy, by, zy, xz, bz, zz)
+    return w, x, y, z
+
+
+def _align_z_axes(zx: float, zy: float, zz: float, R_ref_base) -> tuple[float, ...]:
+    """Algorithm 1's axes: ``(x_new, y_new, z)`` as nine floats (columns of the result)."""
     inv = 1.0 / math.sqrt(zx * zx + zy * zy + zz * zz)
     zx, zy, zz = zx * inv, zy * inv, zz * inv
     (rx, yx, _), (ry, yy, _), (rz, yz, _) = _rows(R_ref_base)
     ax, ay, az = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx  # y_ref x z
     s = math.sqrt(ax * ax + ay * ay + az * az)
-    out = _mat_out(out)
     if s > ALIGN_DEGENERATE_SIN:
         xx, xy, xz = ax / s, ay / s, az / s
         bx, by, bz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx  # z x x
@@ -294,10 +315,7 @@ def align_z_to_vector(
         s = math.sqrt(bx * bx + by * by + bz * bz)
         bx, by, bz = bx / s, by / s, bz / s
         xx, xy, xz = by * zz - bz * zy, bz * zx - bx * zz, bx * zy - by * zx  # y x z
-    out[0, 0], out[1, 0], out[2, 0] = xx, xy, xz
-    out[0, 1], out[1, 1], out[2, 1] = bx, by, bz
-    out[0, 2], out[1, 2], out[2, 2] = zx, zy, zz
-    return out
+    return xx, xy, xz, bx, by, bz, zx, zy, zz
 
 
 def align_gain_matrix(
@@ -383,6 +401,11 @@ def matrix_from_quat(q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray
 def _quat_tuple_from_matrix(R: np.ndarray) -> tuple[float, float, float, float]:
     """Shepperd's method on floats: unit (x, y, z, w) with w >= 0."""
     (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = _rows(R)
+    return _quat_from_elements(m00, m01, m02, m10, m11, m12, m20, m21, m22)
+
+
+def _quat_from_elements(m00, m01, m02, m10, m11, m12, m20, m21, m22):
+    """Shepperd's method on the nine elements (row-major): unit (x, y, z, w) with w >= 0."""
     tr = m00 + m11 + m22
     if tr >= m00 and tr >= m11 and tr >= m22:
         w = 0.5 * math.sqrt(1.0 + tr)
@@ -513,6 +536,16 @@ def quat_wxyz_from_rotvec(rx: float, ry: float, rz: float) -> tuple[float, float
         return (1.0 - theta * theta / 8.0, 0.5 * rx, 0.5 * ry, 0.5 * rz)
     s = math.sin(0.5 * theta) / theta
     return (math.cos(0.5 * theta), s * rx, s * ry, s * rz)
+
+
+def quat_wxyz_multiply(a: tuple, b: tuple) -> tuple[float, float, float, float]:
+    """Hamilton product ``a b`` of quaternions ``(w, x, y, z)`` (the rotation ``R_a R_b``)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
 
 
 def quat_wxyz_angle(a: tuple, b: tuple) -> float:

@@ -396,6 +396,10 @@ class SampleGuard:
 
     def __init__(self, limits: LimitsConfig) -> None:
         self._lim = limits
+        # the spike thresholds squared (compared with squared distances: no sqrt per tick)
+        self._spike_sq = tuple(x * x for x in (
+            limits.force_hard, limits.spike_force, limits.spike_torque, limits.spike_speed,
+            limits.spike_angular_speed, limits.spike_position))
         z6 = [0.0] * 6
         # last valid sample (lists of floats, never mutated in place)
         self._f, self._v, self._p, self._q, self._qd = z6, z6, z6, z6, z6
@@ -515,18 +519,27 @@ class SampleGuard:
         # Compared with the last valid sample, whatever its age: a jump that persists is held
         # for hold_ticks, then a fault (within 5 ticks the arm moves < 3 mm at max_tcp_speed,
         # far below spike_position; a real force rise above force_hard is passed through).
-        lim = self._lim
-        lf, lv, lp = self._f, self._v, self._p
-        if (math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) <= lim.force_hard
-                and (_dist3(f, lf, 0) > lim.spike_force
-                     or _dist3(f, lf, 3) > lim.spike_torque)):
+        # Squared distances against squared thresholds (the sample is finite here).
+        hard, s_force, s_torque, s_speed, s_ang, s_pos = self._spike_sq
+        a0, a1, a2, a3, a4, a5 = f
+        b0, b1, b2, b3, b4, b5 = self._f
+        d0, d1, d2, d3, d4, d5 = a0 - b0, a1 - b1, a2 - b2, a3 - b3, a4 - b4, a5 - b5
+        if (a0 * a0 + a1 * a1 + a2 * a2 <= hard
+                and (d0 * d0 + d1 * d1 + d2 * d2 > s_force
+                     or d3 * d3 + d4 * d4 + d5 * d5 > s_torque)):
             return FaultCode.SPIKE_FORCE
-        if _dist3(v, lv, 0) > lim.spike_speed or _dist3(v, lv, 3) > lim.spike_angular_speed:
+        a0, a1, a2, a3, a4, a5 = v
+        b0, b1, b2, b3, b4, b5 = self._v
+        d0, d1, d2, d3, d4, d5 = a0 - b0, a1 - b1, a2 - b2, a3 - b3, a4 - b4, a5 - b5
+        if d0 * d0 + d1 * d1 + d2 * d2 > s_speed or d3 * d3 + d4 * d4 + d5 * d5 > s_ang:
             return FaultCode.SPIKE_SPEED
-        if _dist3(p, lp, 0) > lim.spike_position:
+        a0, a1, a2 = p[0], p[1], p[2]
+        b0, b1, b2 = self._p[0], self._p[1], self._p[2]
+        d0, d1, d2 = a0 - b0, a1 - b1, a2 - b2
+        if d0 * d0 + d1 * d1 + d2 * d2 > s_pos:
             return FaultCode.SPIKE_POSE
-        self._quat_new = q_new = _quat_from_rotvec(p)  # kept for _accept
-        if not quat_wxyz_angle(self._quat, q_new) <= lim.spike_rotation:
+        self._quat_new = q_new = quat_wxyz_from_rotvec(p[3], p[4], p[5])  # kept for _accept
+        if not quat_wxyz_angle(self._quat, q_new) <= self._lim.spike_rotation:
             return FaultCode.SPIKE_POSE
         return FaultCode.NONE
 
@@ -561,7 +574,10 @@ def _lists(s: RobotState):
 
 
 def _nonfinite(f, v, p, q, qd, ts) -> FaultCode:
-    # a sum is NaN/inf iff an element is (or finite elements overflow past 1e308: also bad)
+    # a sum is NaN/inf iff an element is (or finite elements overflow past 1e308: also bad);
+    # one sum of everything first (the usual case), then which one
+    if math.isfinite(sum(f) + sum(v) + sum(p) + sum(q) + sum(qd) + ts):
+        return FaultCode.NONE
     if not math.isfinite(sum(f)):
         return FaultCode.NONFINITE_FORCE
     if not math.isfinite(sum(v)):
@@ -572,13 +588,7 @@ def _nonfinite(f, v, p, q, qd, ts) -> FaultCode:
         return FaultCode.NONFINITE_JOINTS
     if not math.isfinite(ts):
         return FaultCode.NONFINITE_TIMESTAMP
-    return FaultCode.NONE
-
-
-def _dist3(a, b, i: int) -> float:
-    """Euclidean distance of ``a[i:i+3]`` and ``b[i:i+3]`` (sequences of floats)."""
-    x, y, z = a[i] - b[i], a[i + 1] - b[i + 1], a[i + 2] - b[i + 2]
-    return math.sqrt(x * x + y * y + z * z)
+    return FaultCode.NONE  # each part is finite; only their total overflowed
 
 
 # --- force limits ---------------------------------------------------------------------------
@@ -604,11 +614,11 @@ class ForceMonitor:
 
     def check(self, wrench_ext_base: np.ndarray, n_hat: np.ndarray) -> tuple[FaultCode, bool]:
         """``wrench_ext_base`` (6,) [N, Nm] exerted by the environment on the tool, base axes."""
-        fx, fy, fz = float(wrench_ext_base[0]), float(wrench_ext_base[1]), float(
-            wrench_ext_base[2])
+        fx, fy, fz = wrench_ext_base[:3].tolist()
+        nx, ny, nz = n_hat.tolist()
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
         self.force_norm = norm
-        self.normal_force = fx * float(n_hat[0]) + fy * float(n_hat[1]) + fz * float(n_hat[2])
+        self.normal_force = fx * nx + fy * ny + fz * nz
         if not math.isfinite(norm):
             return FaultCode.NONFINITE_FORCE, False
         if norm >= self._hard:
@@ -670,8 +680,8 @@ class EstimatorGuard:
         self.skipped = 0
 
     def check(self, contact_velocity_base: np.ndarray) -> bool:
-        v = contact_velocity_base
-        s = float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2
+        x, y, z = contact_velocity_base.tolist()
+        s = x * x + y * y + z * z
         if math.isfinite(s) and s >= self._min_sq:
             self.skipped = 0
             return True
@@ -717,8 +727,17 @@ class CommandLimiter:
         self._z_start = (0.0, 0.0, 1.0)
         self._clamped = False
         self._ready = False
-        self.tilt = 0.0  #: tilt [rad] of the last checked command from the start z-axis
+        # the angle limits as cosines (angle <= limit <=> cos >= cos(limit) on [0, pi]; a NaN
+        # compares False and fails closed): no acos/atan2 per tick
+        self._cos_half_rot_dev = math.cos(0.5 * limits.max_rotation_deviation)  # limit <= pi
+        self._cos_tilt = math.cos(limits.max_tilt)  # limit <= pi
+        self._z_cmd = (0.0, 0.0, 1.0)
         self.deviation = 0.0  #: |target - actual| position [m] of the last check
+
+    @property
+    def tilt(self) -> float:
+        """Tilt [rad] of the last checked command's tool z-axis from the start z-axis."""
+        return vector_angle(self._z_cmd, self._z_start)
 
     @property
     def clamped(self) -> bool:
@@ -742,7 +761,7 @@ class CommandLimiter:
         self._last[:] = start_pose_base
         self._last_xyz = (float(self._last[0]), float(self._last[1]), float(self._last[2]))
         self._q_last = _quat_from_rotvec(self._last)
-        self._z_start = quat_wxyz_z_axis(self._q_last)
+        self._z_start = self._z_cmd = quat_wxyz_z_axis(self._q_last)
         self._ready = True
         return self.check_workspace(self._last)
 
@@ -803,24 +822,30 @@ class CommandLimiter:
             self._clamped = True
         t[0], t[1], t[2] = pos
         out[:] = t
-        last[:] = t
+        last[:] = out
         self._last_xyz = pos
         self._q_last = q_out
         return FaultCode.NONE
 
     def _check(self, pos, q_out, a, q_actual, lim: LimitsConfig) -> FaultCode:
-        lo, hi = self._lo, self._hi
-        for i in range(3):
-            if not (lo[i] <= pos[i] <= hi[i] and lo[i] <= a[i] <= hi[i]):
-                return FaultCode.WORKSPACE
-        ex, ey, ez = pos[0] - a[0], pos[1] - a[1], pos[2] - a[2]
-        self.deviation = math.hypot(ex, ey, ez)
-        if not (self.deviation <= lim.max_pose_deviation
-                and quat_wxyz_angle(q_out, q_actual) <= lim.max_rotation_deviation):
+        (lx, ly, lz), (hx, hy, hz) = self._lo, self._hi
+        px, py, pz = pos
+        ax, ay, az = a[0], a[1], a[2]
+        if not (lx <= px <= hx and ly <= py <= hy and lz <= pz <= hz
+                and lx <= ax <= hx and ly <= ay <= hy and lz <= az <= hz):
+            return FaultCode.WORKSPACE
+        self.deviation = math.hypot(px - ax, py - ay, pz - az)
+        # rotation deviation: 2 acos|q_out . q_actual| <= max_rotation_deviation
+        d = abs(q_out[0] * q_actual[0] + q_out[1] * q_actual[1] + q_out[2] * q_actual[2]
+                + q_out[3] * q_actual[3])
+        if not (self.deviation <= lim.max_pose_deviation and d >= self._cos_half_rot_dev):
             return FaultCode.DEVIATION
-        self.tilt = vector_angle(quat_wxyz_z_axis(q_out), self._z_start)
-        if not (self.tilt <= lim.max_tilt
-                and vector_angle(quat_wxyz_z_axis(q_actual), self._z_start) <= lim.max_tilt):
+        # tilt of the command's and the actual tool z-axis from the start z-axis
+        sx, sy, sz = self._z_start
+        cx, cy, cz = self._z_cmd = quat_wxyz_z_axis(q_out)
+        zx, zy, zz = quat_wxyz_z_axis(q_actual)
+        c = self._cos_tilt
+        if not (cx * sx + cy * sy + cz * sz >= c and zx * sx + zy * sy + zz * sz >= c):
             return FaultCode.TILT
         return FaultCode.NONE
 
