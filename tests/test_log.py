@@ -101,6 +101,30 @@ def test_write_and_close_gives_an_npz_numpy_reads(tmp_path: Path) -> None:
     assert w.close() == path  # idempotent
 
 
+@pytest.mark.parametrize("chunk", [7, 1000, 8192])
+def test_close_converts_the_journal_in_chunks(tmp_path: Path, monkeypatch, chunk: int) -> None:
+    # closing converts CONVERT_CHUNK_ROWS rows at a time (bounded memory on long runs): row
+    # order and values must not depend on where the chunks end
+    import ur_surface.log as log_module
+
+    monkeypatch.setattr(log_module, "CONVERT_CHUNK_ROWS", chunk)
+    w = LogWriter(tmp_path / "r", COLUMNS, ring_rows=4096).start()
+    n = 2003
+    for k in range(n):
+        fill_row(w, k)
+        assert w.commit()
+    path = w.close()
+    with np.load(path) as data:
+        assert data["ticks"].shape == (n,) and data["ticks"].dtype == typed_dtype(COLUMNS)
+        check_rows(data["ticks"], n)
+
+
+def test_empty_run_gives_an_empty_table(tmp_path: Path) -> None:
+    w = LogWriter(tmp_path / "r", COLUMNS).start()
+    ticks = load_log(w.close()).ticks
+    assert ticks.shape == (0,) and ticks.dtype == typed_dtype(COLUMNS)
+
+
 def test_full_ring_drops_and_counts_rows(tmp_path: Path) -> None:
     w = LogWriter(tmp_path / "r", COLUMNS, ring_rows=256)
     results = []

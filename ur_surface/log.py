@@ -69,6 +69,7 @@ import json
 import os
 import platform
 import threading
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -343,18 +344,12 @@ class LogWriter:
             self._file.close()
             self._file = None
         try:
-            journal = np.load(self.journal_path, mmap_mode="r")
-            ticks = _typed(journal, self.columns)
             tmp = self.stem.with_suffix(".npz.tmp")
-            with open(tmp, "wb") as f:
-                np.savez_compressed(
-                    f,
-                    ticks=ticks,
-                    config=np.array(self.config_yaml),
-                    versions=np.array(json.dumps(self.versions)),
-                    meta=np.array(json.dumps(self.meta, default=str)),
-                )
-            del journal
+            _write_npz(tmp, self.journal_path, self.columns, {
+                "config": np.array(self.config_yaml),
+                "versions": np.array(json.dumps(self.versions)),
+                "meta": np.array(json.dumps(self.meta, default=str)),
+            })
             os.replace(tmp, self.path)
         except (OSError, ValueError) as exc:
             self.error = self.error or exc
@@ -369,6 +364,41 @@ class LogWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+#: rows converted at a time when the journal becomes the ``.npz``: bounds the memory of
+#: :meth:`LogWriter.close` (about 15 MB for the servo loop's ~120 columns), whatever the run's
+#: length
+CONVERT_CHUNK_ROWS = 8192
+
+
+def _write_npz(path: Path, journal_path: Path, columns: Sequence[Column],
+               extras: dict[str, np.ndarray]) -> None:
+    """Write the compressed ``.npz`` (what ``np.savez_compressed`` writes: one ``.npy`` member
+    per array). The journal is read and converted to typed rows :data:`CONVERT_CHUNK_ROWS` at a
+    time, straight into the ``ticks`` member: closing a long run never holds it in memory."""
+    fmt = np.lib.format
+    dtype = typed_dtype(columns)
+    with open(journal_path, "rb") as src, zipfile.ZipFile(
+        path, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True
+    ) as zf:
+        read_header = {(1, 0): fmt.read_array_header_1_0, (2, 0): fmt.read_array_header_2_0}
+        shape, fortran, j_dtype = read_header[fmt.read_magic(src)](src)
+        if fortran or len(shape) != 1:
+            raise ValueError(f"{journal_path}: not a journal (shape {shape})")
+        n = shape[0]
+        with zf.open("ticks.npy", "w", force_zip64=True) as fp:
+            fmt.write_array_header_2_0(
+                fp, {"descr": fmt.dtype_to_descr(dtype), "fortran_order": False, "shape": (n,)})
+            for start in range(0, n, CONVERT_CHUNK_ROWS):
+                count = min(CONVERT_CHUNK_ROWS, n - start)
+                rows = np.fromfile(src, dtype=j_dtype, count=count)
+                if rows.shape[0] != count:
+                    raise ValueError(f"{journal_path}: {n} rows announced, file ends early")
+                fp.write(_typed(rows, columns).tobytes())
+        for name, arr in extras.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as fp:
+                fmt.write_array(fp, np.asanyarray(arr), allow_pickle=False)
 
 
 def _typed(journal: np.ndarray, columns: Sequence[Column]) -> np.ndarray:
