@@ -662,3 +662,23 @@ def test_step_aligned_wrong_input_raises_value_error(w, n, gp):
     with pytest.raises(ValueError, match="step_aligned: wrench_error_base must be a"):
         adm.step_aligned(w, n, gp, (1.0,) * 6, DT)
     assert_state_equal(state(adm), before)
+
+
+def test_compliant_pose_floats_equals_compliant_pose():
+    # the loop's float path: x_c = x_d + x_e and q_c = q_e q_d, as compliant_pose's R_e R_d
+    rng = np.random.default_rng(27)
+    adm = Admittance()
+    adm.reset(x_e=[0.01, -0.02, 0.005], R_e=Rotation.from_rotvec([0.2, -0.1, 0.3]).as_matrix())
+    for _ in range(50):
+        w = np.concatenate([rng.normal(size=3) * 10.0, rng.normal(size=3)])
+        assert adm.step_aligned(w, rng.normal(size=3), random_axis_gains(rng),
+                                random_axis_gains(rng), DT) is AdmittanceStatus.OK
+        R_d = Rotation.random(random_state=rng)
+        p_d = rng.normal(size=3)
+        x, y, z, w_ = R_d.as_quat()
+        px, py, pz, q_c = adm.compliant_pose_floats(*p_d, (w_, x, y, z))
+        p_ref, R_ref = adm.compliant_pose(p_d, R_d.as_matrix())
+        np.testing.assert_allclose([px, py, pz], p_ref, atol=1e-15)
+        qw, qx, qy, qz = q_c
+        np.testing.assert_allclose(Rotation.from_quat([qx, qy, qz, qw]).as_matrix(), R_ref,
+                                   atol=1e-14)

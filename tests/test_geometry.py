@@ -190,6 +190,35 @@ def test_align_z_to_vector_writes_into_out():
     assert_rotation(out)
 
 
+def wxyz_to_matrix(q):
+    w, x, y, z = q
+    return Rotation.from_quat([x, y, z, w]).as_matrix()
+
+
+def test_align_z_quat_wxyz_is_algorithm_1_as_a_quaternion():
+    rng = np.random.default_rng(RNG_SEED + 9)
+    cases = [(Rotation.random(random_state=rng).as_matrix(), rng.normal(size=3) * 3.0)
+             for _ in range(200)]
+    R_deg = Rotation.from_rotvec([0.3, 0.5, -0.7]).as_matrix()
+    cases += [(R_deg, R_deg[:, 1]), (R_deg, -R_deg[:, 1]), (np.eye(3), [0.0, 0.0, -1.0]),
+              (np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, -1.0])]  # tool pointing down: angle pi
+    for R_ref, z in cases:
+        q = g.align_z_quat_wxyz(*np.asarray(z, dtype=float), R_ref)
+        assert q[0] >= 0.0 and abs(np.linalg.norm(q) - 1.0) < 1e-15
+        np.testing.assert_allclose(wxyz_to_matrix(q), g.align_z_to_vector(z, R_ref),
+                                   atol=1e-14)
+
+
+def test_quat_wxyz_multiply_matches_scipy_composition():
+    rng = np.random.default_rng(RNG_SEED + 10)
+    for _ in range(100):
+        a, b = Rotation.random(2, random_state=rng)
+        qa = tuple(np.roll(a.as_quat(), 1))  # (w, x, y, z)
+        qb = tuple(np.roll(b.as_quat(), 1))
+        np.testing.assert_allclose(wxyz_to_matrix(g.quat_wxyz_multiply(qa, qb)),
+                                   (a * b).as_matrix(), atol=1e-14)
+
+
 # --- Algorithm 2 ----------------------------------------------------------------------------
 
 

@@ -93,6 +93,17 @@ def test_protective_stop_makes_servol_return_false(fake_robot) -> None:
         assert not s.robot_status_bits & RobotStatusBit.PROGRAM_RUNNING
 
 
+def wait_for_data(receive, timeout: float = 3.0) -> bool:
+    """True once a bare ``RTDEReceiveInterface`` has a first package (its timestamp moved off
+    the 0 it reads before any data), False after ``timeout`` [s]."""
+    t_end = time.monotonic() + timeout
+    while receive.getTimestamp() <= 0.0:
+        if time.monotonic() > t_end:
+            return False
+        time.sleep(0.005)
+    return True
+
+
 CLIENT = """
 import sys, time
 import numpy as np
@@ -130,8 +141,12 @@ def test_killed_client_makes_the_watchdog_stop_the_arm(fake_robot) -> None:
     r = rtde_receive.RTDEReceiveInterface(fake_robot.host, 500.0, ["timestamp", "runtime_state",
                                           "robot_status_bits", "actual_TCP_speed"])
     try:
+        # until the first package arrives the interface reads zeros (runtime_state 0 is
+        # STOPPING): wait for data, then for the arm to come to rest
+        assert wait_for_data(r)
         t_end = time.monotonic() + 3.0
-        while time.monotonic() < t_end and np.linalg.norm(r.getActualTCPSpeed()) > 0.0:
+        while time.monotonic() < t_end and (np.linalg.norm(r.getActualTCPSpeed()) > 0.0
+                                            or r.getRuntimeState() != RuntimeState.STOPPED):
             time.sleep(0.01)
         assert r.getRuntimeState() == RuntimeState.STOPPED
         assert not r.getRobotStatus() & RobotStatusBit.PROGRAM_RUNNING
@@ -238,6 +253,7 @@ def test_two_robots_share_one_world(fake_robot) -> None:
         plate = rtde_receive.RTDEReceiveInterface(fake_robot.plate_host, 500.0,
                                                   ["timestamp", "actual_TCP_pose", "actual_q"])
         try:
+            assert wait_for_data(plate)
             s = RobotState()
             d.read_state(s)
             t_plate = plate.getTimestamp()

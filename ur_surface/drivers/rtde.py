@@ -172,6 +172,7 @@ class RTDEDriver(Driver):
             self.lost_reason = f"could not connect to the robot at {host}: {exc}"
             self._disconnect()
             raise ConnectionLostError(self.lost_reason) from exc
+        self._await_first_sample(max(1.0, 100.0 * servo.period))
         self._time_point = None
         self._period = servo.period
         self._lookahead = servo.lookahead_time
@@ -180,6 +181,28 @@ class RTDEDriver(Driver):
         self._servo_since_kick = False  # a servoL package updated the watched register
 
     # helpers --------------------------------------------------------------------------------
+    def _await_first_sample(self, timeout: float) -> None:
+        """Until its first data package, the receive interface reads zeros (a zero pose, time 0,
+        runtime_state 0): wait for a controller timestamp (time since the controller started,
+        > 0) so that the first :meth:`read_state` is real data. None within ``timeout`` [s]:
+        disconnect and raise :class:`ConnectionLostError`."""
+        t_end = time.monotonic() + timeout
+        why = f"connected to the robot at {self.host} but no RTDE data arrived within " \
+              f"{timeout:.1f} s"
+        try:
+            while self._receive.getTimestamp() <= 0.0:
+                if time.monotonic() > t_end:
+                    break
+                time.sleep(0.0005)
+            else:
+                return
+        except RuntimeError as exc:
+            why = f"lost the RTDE connection to {self.host} before its first data: {exc}"
+        self.lost_reason = why
+        self._closed = True
+        self._disconnect()
+        raise ConnectionLostError(why)
+
     @property
     def lost(self) -> bool:
         """True once the link was found lost (latched: the driver never reconnects)."""
