@@ -222,12 +222,16 @@ def test_a_stream_stalled_for_good_is_lost_and_closes_at_once(fake_robot) -> Non
 
 @pytest.mark.fake_robot(faults=["stream_stall@2.5,duration=1.0"])
 def test_stalled_stream_raises_connection_lost_error(fake_robot) -> None:
-    with RTDEDriver(fake_robot.host, SERVO, stale_timeout=0.1) as d:
-        s = RobotState()
-        d.read_state(s)
-        target = s.tcp_pose_base.copy()
-        with pytest.raises(ConnectionLostError, match="stalled"):
-            stream(d, s, target, 4000, np.zeros(3))
+    # a stall that ends: the stream comes back, and ur_rtde's abandoned control interface keeps
+    # reconnecting (and uploading its script) to whatever listens at this address later. So
+    # this runs in its own process too: in the test process it would live on and disturb the
+    # fakes of the tests after it.
+    client = subprocess.run([sys.executable, "-c", STALL_CLIENT, fake_robot.host],
+                            capture_output=True, text=True, timeout=60)
+    assert client.returncode == 0, client.stderr
+    lines = [ln for ln in client.stdout.splitlines() if ln.startswith(("lost:", "closed in"))]
+    assert lines[0].startswith("lost:") and "stalled" in lines[0]
+    assert lines[1].endswith("abandoned 1")
 
 
 @pytest.mark.fake_robot(faults=["nan@2.5,duration=0.5,signal=force"])
