@@ -82,6 +82,14 @@ def test_angle_is_the_sinusoid_on_the_plateau():
         assert m.angle(t) == pytest.approx(math.pi / 12 * math.sin(0.5 * t), abs=1e-12)
 
 
+@pytest.mark.parametrize("phase", [1.0, -2.5])
+def test_phase_shifts_the_sinusoid_and_the_motion_still_starts_at_rest(phase):
+    m = _motion(ramp_in=2.0, ramp_out=2.0, duration=60.0, phase=phase)
+    for t in np.linspace(2.0, 58.0, 57):
+        assert m.angle(t) == pytest.approx(math.pi / 12 * math.sin(0.5 * t + phase), abs=1e-12)
+    assert m.angle(0.0) == 0.0 and abs(m.angle(1e-3)) < 1e-9  # the ramp: no jump at the start
+
+
 def test_angle_starts_and_ends_at_rest_and_is_smooth():
     m = _motion(ramp_in=3.0, ramp_out=3.0, duration=30.0)
     dt = 1e-3

@@ -14,6 +14,13 @@
    the plate log, aligned by host time), and the same table from the in-process simulation
    (``ur-surface sim --scenario paper``, same config, same follow time) unless ``--no-sim``.
 
+The two processes start at the same moment, but how far the plate has turned when the
+follower begins its approach depends on how fast each started (process start-up, connect,
+the follower's moveL): a second or two, of a 12.6 s plate period, and a 20 s window's Table III
+depends on that phase. In the simulation the plate starts with the follower's approach, so the
+simulation is given the plate phase the two-robot run had at that moment (``plate.phase``,
+measured from the two logs by host time): the same experiment, not another phase of it.
+
 Exit status 0 when both runs completed and the report was produced. ``--json`` prints one JSON
 object with both tables' numbers last (used by tests/fake_controller/test_two_robots.py).
 """
@@ -124,11 +131,29 @@ def run_fake_experiment(args: argparse.Namespace, out: Path) -> dict:
     }
 
 
-def run_sim(args: argparse.Namespace, out: Path) -> Path:
-    """The in-process simulation of the same experiment; its follower log."""
+def plate_phase_at_approach(follower_log: Path, plate_log: Path) -> float:
+    """The plate sinusoid's phase [rad] when the follower began its approach: ``2 pi f m``,
+    ``m`` the plate's motion time at the host time of the follower's first APPROACH tick
+    (interpolated in the plate log), wrapped to (-pi, pi]."""
+    from ur_surface.config import load_config
+    from ur_surface.log import load_log
+    from ur_surface.loop import Phase
+
+    follower, plate = load_log(follower_log).ticks, load_log(plate_log).ticks
+    approach = follower["host_time"][follower["phase"] == int(Phase.APPROACH)]
+    if approach.size == 0:
+        raise RuntimeError(f"{follower_log}: no APPROACH tick")
+    m = float(np.interp(approach[0], plate["host_time"], plate["motion_time"]))
+    omega = 2.0 * np.pi * load_config(REPO / "config" / "paper.yaml").plate.frequency
+    return float(np.angle(np.exp(1j * omega * m)))
+
+
+def run_sim(args: argparse.Namespace, out: Path, plate_phase: float = 0.0) -> Path:
+    """The in-process simulation of the same experiment (the plate at ``plate_phase`` [rad]
+    when the follower's approach begins); its follower log."""
     cmd = [*CLI, "sim", "--config", "config/paper.yaml", "--scenario", "paper",
            "--estimators", args.estimator, "--duration", str(args.follow), "--jobs", "1",
-           "--out", str(out / "sim"), "--no-progress"]
+           "--out", str(out / "sim"), "--no-progress", "--set", f"plate.phase={plate_phase!r}"]
     done = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
     if done.returncode != 0:
         raise RuntimeError(f"ur-surface sim failed ({done.returncode}):\n{done.stderr}")
@@ -179,10 +204,14 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     figures = {"fake": table(res["follower_log"], res["plate_log"])}
     if not args.no_sim:
-        sim_log = run_sim(args, out)
+        phase = plate_phase_at_approach(res["follower_log"], res["plate_log"])
+        figures["plate_phase_rad"] = phase
+        sim_log = run_sim(args, out, phase)
         sim_rep = subprocess.run([*CLI, "report", str(sim_log), "--no-figures"],
                                  cwd=REPO, capture_output=True, text=True)
-        print("ur-surface report (in-process simulation, same config and follow time):")
+        print("ur-surface report (in-process simulation, same config and follow time, the "
+              f"plate at the two-robot run's phase {np.degrees(phase):.1f} deg when the "
+              "approach began):")
         print(sim_rep.stdout.rstrip() or sim_rep.stderr.rstrip())
         figures["sim"] = table(sim_log, None)
     print(f"logs: {out}")

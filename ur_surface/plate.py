@@ -3,7 +3,7 @@
 The plate robot rotates its tool about a fixed axis through a pivot, both given in the plate
 robot's tool frame at the start pose, with the paper's sinusoid
 
-    theta(t) = r(t) * A * sin(2 pi f t),        A = pi/12 rad, f = 1/(4 pi) Hz  (Sec. V)
+    theta(t) = r(t) * A * sin(2 pi f t + phi),  A = pi/12 rad, f = 1/(4 pi) Hz  (Sec. V)
 
 where ``r(t)`` is a C2 amplitude envelope (quintic smoothstep ramp in over ``ramp_in`` seconds,
 ramp out over ``ramp_out`` seconds at the end of ``duration``), so position, velocity and
@@ -67,6 +67,13 @@ class PlateMotionConfig:
         metadata={"unit": "Hz", "doc": "frequency f of the sinusoid (paper: 1/(4 pi))",
                   "min": 0.0, "max": 2.0},
     )
+    phase: float = field(
+        default=0.0,
+        metadata={"unit": "rad", "doc": "phase phi of theta(t) = r(t) A sin(2 pi f t + phi) "
+                  "(paper: 0); the ramp still starts the motion at rest. E.g. to give a "
+                  "simulation the plate phase a two-robot run had", "min": -2.0 * math.pi,
+                  "max": 2.0 * math.pi},
+    )
     axis_tcp: tuple[float, float, float] = field(
         default=(0.0, 1.0, 0.0),
         metadata={"unit": "-", "doc": "rotation axis in the plate robot's tool frame at the start "
@@ -110,6 +117,9 @@ class PlateMotionConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
                 raise ValueError(f"plate.{name}: expected a finite number >= 0, got {value!r}")
+        if not isinstance(self.phase, (int, float)) or not abs(self.phase) <= 2.0 * math.pi:
+            raise ValueError(f"plate.phase: expected a number in [-2 pi, 2 pi], got "
+                             f"{self.phase!r}")
         for name in ("axis_tcp", "pivot_tcp", "normal_tcp"):
             value = getattr(self, name)
             if len(value) != 3 or not all(
@@ -196,8 +206,8 @@ class PlateMotion:
         return min(r_in, r_out)
 
     def angle(self, t: float) -> float:
-        """theta(t) = r(t) A sin(2 pi f t) [rad] (Sec. V's sinusoid with the ramp envelope)."""
-        return self.envelope(t) * self.cfg.amplitude * math.sin(self._omega * t)
+        """theta(t) = r(t) A sin(2 pi f t + phi) [rad] (Sec. V's sinusoid, ramp envelope)."""
+        return self.envelope(t) * self.cfg.amplitude * math.sin(self._omega * t + self.cfg.phase)
 
     def pose(self, t: float, out: np.ndarray | None = None) -> np.ndarray:
         """Commanded plate robot TCP pose (6,) [m, rad rotvec], base frame, at time t [s].
