@@ -7,7 +7,6 @@ faults are scheduled in world time, which starts when the fake is ready.
 from __future__ import annotations
 
 import os
-import re
 import signal
 import socket
 import subprocess
@@ -18,7 +17,6 @@ import numpy as np
 import pytest
 
 from ur_surface.drivers.base import (
-    ConnectionLostError,
     RobotState,
     RobotStatusBit,
     RuntimeState,
@@ -155,27 +153,52 @@ def test_killed_client_makes_the_watchdog_stop_the_arm(fake_robot) -> None:
         r.disconnect()
 
 
+LOST_CLIENT = """
+import sys, time
+import numpy as np
+from ur_surface.drivers.base import ConnectionLostError, RobotState, ServoSettings
+from ur_surface.drivers.rtde import RTDEDriver
+d = RTDEDriver(sys.argv[1], ServoSettings())
+s = RobotState()
+d.read_state(s)
+target = s.tcp_pose_base.copy()
+t_stream = time.monotonic()
+try:
+    for _ in range(4000):  # 8 s unless the link goes
+        d.init_period()
+        d.read_state(s)
+        d.servo_l(target)
+        d.kick_watchdog()
+        d.wait_period()
+    print("not lost", flush=True)
+except ConnectionLostError as exc:
+    t_lost = time.monotonic()
+    print(f"lost after {t_lost - t_stream:.3f} s: {exc}", flush=True)
+try:
+    d.servo_l(target)
+    print("not latched", flush=True)
+except ConnectionLostError:
+    print("latched", flush=True)
+d.close()
+print(f"closed in {time.monotonic() - t_lost:.3f} s", flush=True)
+"""
+
+
 @pytest.mark.fake_robot(faults=["connection_lost@2.5"])
 def test_connection_lost_raises_and_the_watchdog_stops_the_arm(fake_robot) -> None:
-    d = RTDEDriver(fake_robot.host, SERVO)
-    s = RobotState()
-    d.read_state(s)
-    target = s.tcp_pose_base.copy()
-    t_stream = time.monotonic()
-    try:
-        with pytest.raises(ConnectionLostError, match=re.escape(fake_robot.host)):
-            stream(d, s, target, 4000, np.zeros(3))  # 8 s unless the link goes
-        t_lost = time.monotonic()
-        assert d.lost
-        with pytest.raises(ConnectionLostError):  # latched: no call reaches the client again
-            d.servo_l(target)
-    finally:
-        d.close()
-    t_closed = time.monotonic()
-    assert t_lost - t_stream < 6.0  # the fault came at 2.5 s world time: seen at once
+    # the client in its own process: ur_rtde's threads after a lost link (reconnect attempts)
+    # must not outlive this test inside the test process
+    client = subprocess.run([sys.executable, "-c", LOST_CLIENT, fake_robot.host],
+                            capture_output=True, text=True, timeout=60)
+    assert client.returncode == 0, client.stderr
+    lines = [ln for ln in client.stdout.splitlines()
+             if ln.startswith(("lost", "not ", "latched", "closed in"))]
+    assert lines[0].startswith("lost after") and fake_robot.host in lines[0], lines
+    assert float(lines[0].split()[2]) < 6.0  # the fault came at 2.5 s world time: seen at once
+    assert lines[1] == "latched"  # no call reaches the client again
     # no servoStop / stopScript on a lost link (each would block ur_rtde for 300 s): just the
     # two disconnects (0.5 s each inside ur_rtde)
-    assert t_closed - t_lost < 3.0
+    assert float(lines[2].split()[2]) < 3.0
     assert fake_robot.wait_for_log("connection lost (injected)")
     # the robot-side watchdog (armed at connect) stopped the program and the arm
     assert fake_robot.wait_for_log("RTDE watchdog: input_int_register_0 not updated")
