@@ -431,7 +431,7 @@ class BenchDriver(Driver):
         px, py, pz = self._prev_xyz
         self._prev_xyz = (x, y, z)
         inv = 1.0 / self._dt
-        out.tcp_speed_base[:3] = ((x - px) * inv, (y - py) * inv, (z - pz) * inv)
+        out.tcp_speed_base[:] = ((x - px) * inv, (y - py) * inv, (z - pz) * inv, 0.0, 0.0, 0.0)
         f = self._noise[k]
         depth = self._z0 - z
         fz = f[2] + (self._k * depth if depth > 0.0 else 0.0) - self._bias

@@ -283,11 +283,14 @@ class ServoLoop:
         # the tick's values, as views into the log's staging row
         w = writer
         self.row = w.row
-        self.raw = RobotState()  #: the sample as read
         self.state = RobotState(  #: the sample the controller uses (guard output), logged
             tcp_pose_base=w.view("tcp_pose_base"),
             tcp_speed_base=w.view("tcp_speed_base"),
         )
+        #: the sample as read: the driver reads straight into ``state`` and the guard checks it
+        #: in place (a bad sample is replaced there by the last valid one, never by zeros), so
+        #: no copy is made per tick
+        self.raw = self.state
         self.wrench_ext_base = w.view("wrench_ext_base")
         self.contact_velocity_base = w.view("contact_velocity_base")
         self.normal_est = w.view("normal_est")
