@@ -153,16 +153,20 @@ def test_killed_client_makes_the_watchdog_stop_the_arm(fake_robot) -> None:
         r.disconnect()
 
 
-LOST_CLIENT = """
+#: A client that streams servoL until the link is lost, in its own process: after a lost or
+#: stalled link ur_rtde keeps threads of its own (reconnect attempts, and on a stall the control
+#: interface the driver abandons, see drivers/rtde.py) that must not outlive the test inside the
+#: test process. argv: host, stale_timeout [s]. Prints "lost after T s: why", whether the loss
+#: is latched, and "closed in T s, abandoned N".
+LINK_CLIENT = """
 import sys, time
-import numpy as np
 from ur_surface.drivers.base import ConnectionLostError, RobotState, ServoSettings
-from ur_surface.drivers.rtde import RTDEDriver
-d = RTDEDriver(sys.argv[1], ServoSettings())
+from ur_surface.drivers.rtde import ABANDONED, RTDEDriver
+d = RTDEDriver(sys.argv[1], ServoSettings(), stale_timeout=float(sys.argv[2]))
 s = RobotState()
 d.read_state(s)
 target = s.tcp_pose_base.copy()
-t_stream = time.monotonic()
+t_stream = t_lost = time.monotonic()
 try:
     for _ in range(4000):  # 8 s unless the link goes
         d.init_period()
@@ -180,81 +184,54 @@ try:
 except ConnectionLostError:
     print("latched", flush=True)
 d.close()
-print(f"closed in {time.monotonic() - t_lost:.3f} s", flush=True)
+print(f"closed in {time.monotonic() - t_lost:.3f} s, abandoned {len(ABANDONED)}", flush=True)
 """
+
+
+def run_link_client(host: str, stale_timeout: float = 0.1) -> tuple[str, float, bool, float, int]:
+    """Run :data:`LINK_CLIENT`; (why it was lost, after [s], latched, close time [s],
+    abandoned interfaces)."""
+    client = subprocess.run([sys.executable, "-c", LINK_CLIENT, host, str(stale_timeout)],
+                            capture_output=True, text=True, timeout=60)
+    assert client.returncode == 0, client.stderr
+    # (ur_rtde prints its own lines on stdout too)
+    lines = [ln for ln in client.stdout.splitlines()
+             if ln.startswith(("lost after", "not ", "latched", "closed in"))]
+    assert len(lines) == 3 and lines[0].startswith("lost after"), client.stdout
+    after, why = lines[0][len("lost after "):].split(" s: ", 1)
+    closed_in, abandoned = lines[2][len("closed in "):].split(" s, abandoned ")
+    return why, float(after), lines[1] == "latched", float(closed_in), int(abandoned)
 
 
 @pytest.mark.fake_robot(faults=["connection_lost@2.5"])
 def test_connection_lost_raises_and_the_watchdog_stops_the_arm(fake_robot) -> None:
-    # the client in its own process: ur_rtde's threads after a lost link (reconnect attempts)
-    # must not outlive this test inside the test process
-    client = subprocess.run([sys.executable, "-c", LOST_CLIENT, fake_robot.host],
-                            capture_output=True, text=True, timeout=60)
-    assert client.returncode == 0, client.stderr
-    lines = [ln for ln in client.stdout.splitlines()
-             if ln.startswith(("lost", "not ", "latched", "closed in"))]
-    assert lines[0].startswith("lost after") and fake_robot.host in lines[0], lines
-    assert float(lines[0].split()[2]) < 6.0  # the fault came at 2.5 s world time: seen at once
-    assert lines[1] == "latched"  # no call reaches the client again
+    why, after, latched, closed_in, abandoned = run_link_client(fake_robot.host, 0.1)
+    assert fake_robot.host in why
+    assert after < 6.0  # the fault came at 2.5 s world time: seen at once
+    assert latched  # no call reaches the client again
     # no servoStop / stopScript on a lost link (each would block ur_rtde for 300 s): just the
     # two disconnects (0.5 s each inside ur_rtde)
-    assert float(lines[2].split()[2]) < 3.0
+    assert closed_in < 3.0 and abandoned == 0
     assert fake_robot.wait_for_log("connection lost (injected)")
     # the robot-side watchdog (armed at connect) stopped the program and the arm
     assert fake_robot.wait_for_log("RTDE watchdog: input_int_register_0 not updated")
     assert fake_robot.wait_for_log("program stopped (RTDE watchdog)")
 
 
-STALL_CLIENT = """
-import sys, time
-from ur_surface.drivers.base import ConnectionLostError, RobotState, ServoSettings
-from ur_surface.drivers.rtde import ABANDONED, RTDEDriver
-d = RTDEDriver(sys.argv[1], ServoSettings(), stale_timeout=0.1)
-s = RobotState()
-d.read_state(s)
-target = s.tcp_pose_base.copy()
-try:
-    for _ in range(4000):
-        d.init_period()
-        d.read_state(s)
-        d.servo_l(target)
-        d.kick_watchdog()
-        d.wait_period()
-except ConnectionLostError as exc:
-    t_lost = time.monotonic()
-    print("lost:", exc, flush=True)
-d.close()
-print(f"closed in {time.monotonic() - t_lost:.3f} s, abandoned {len(ABANDONED)}", flush=True)
-"""
-
-
 @pytest.mark.fake_robot(faults=["stream_stall@2.5"])
 def test_a_stream_stalled_for_good_is_lost_and_closes_at_once(fake_robot) -> None:
-    # in its own process: the control interface abandoned on a stall lives until process exit
-    client = subprocess.run([sys.executable, "-c", STALL_CLIENT, fake_robot.host],
-                            capture_output=True, text=True, timeout=60)
-    assert client.returncode == 0, client.stderr
-    # (ur_rtde prints its own lines on stdout too)
-    lines = [ln for ln in client.stdout.splitlines() if ln.startswith(("lost:", "closed in"))]
-    assert lines[0].startswith("lost:") and "stalled" in lines[0]
-    closed_in = float(lines[1].split()[2])
+    why, _, latched, closed_in, abandoned = run_link_client(fake_robot.host, 0.1)
+    assert "stalled" in why and latched
     assert closed_in < 5.0  # servoStop / stopScript (300 s each on a stall) were not attempted
-    assert lines[1].endswith("abandoned 1")
+    assert abandoned == 1
     assert fake_robot.wait_for_log("program stopped (RTDE watchdog)")
 
 
 @pytest.mark.fake_robot(faults=["stream_stall@2.5,duration=1.0"])
 def test_stalled_stream_raises_connection_lost_error(fake_robot) -> None:
-    # a stall that ends: the stream comes back, and ur_rtde's abandoned control interface keeps
-    # reconnecting (and uploading its script) to whatever listens at this address later. So
-    # this runs in its own process too: in the test process it would live on and disturb the
-    # fakes of the tests after it.
-    client = subprocess.run([sys.executable, "-c", STALL_CLIENT, fake_robot.host],
-                            capture_output=True, text=True, timeout=60)
-    assert client.returncode == 0, client.stderr
-    lines = [ln for ln in client.stdout.splitlines() if ln.startswith(("lost:", "closed in"))]
-    assert lines[0].startswith("lost:") and "stalled" in lines[0]
-    assert lines[1].endswith("abandoned 1")
+    # a stall that ends: the stream comes back while the driver has already given up on it
+    why, _, latched, _, abandoned = run_link_client(fake_robot.host, 0.1)
+    assert "stalled" in why and latched and abandoned == 1
 
 
 @pytest.mark.fake_robot(faults=["nan@2.5,duration=0.5,signal=force"])
