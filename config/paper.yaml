@@ -95,6 +95,7 @@ log:
 plate:                        # the second robot (ur_surface.plate.PlateMotionConfig)
   amplitude: 0.2617993877991494   # [rad] pi/12 (Sec. V)
   frequency: 0.07957747154594767  # [Hz] 1/(4 pi) (Sec. V)
+  phase: 0.0                  # [rad] phi of theta = r(t) A sin(2 pi f t + phi) (paper: 0)
   ramp_in: 2.0                # [s] smooth amplitude ramp-in
   ramp_out: 2.0               # [s] smooth amplitude ramp-out
   duration: 70.0              # [s] total plate motion (covers approach + 60 s follow)
