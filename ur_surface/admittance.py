@@ -178,6 +178,20 @@ def _aligned_rate(nx, ny, nz, n2, mf, mc, df, dc, kf, kc, v0x, v0y, v0z, g0, g1,
     return bx * isf + u * nx, by * isf + u * ny, bz * isf + u * nz, det
 
 
+def _torque_input(mx, my, mz, ex, ey, ez, eta, yx, yy, yz):
+    """The orientation step's input ``g = mu - 2 E^T Ko eps = mu - 2 (eta y + eps x y)`` with
+    ``y = Ko eps`` (the elastic torque at the start of the step), as three floats."""
+    return (mx - 2.0 * (eta * yx + ey * yz - ez * yy),
+            my - 2.0 * (eta * yy + ez * yx - ex * yz),
+            mz - 2.0 * (eta * yz + ex * yy - ey * yx))
+
+
+_ALIGNED_INPUT_ERROR = (
+    "Admittance.step_aligned: wrench_error_base must be a (6,) ndarray, n_base a non-zero (3,) "
+    "ndarray and each gain set six numbers"
+)
+
+
 def _read_only(values) -> np.ndarray:
     arr = np.array(values, dtype=float)
     arr.flags.writeable = False
@@ -342,12 +356,9 @@ class Admittance:
             yx = k00 * ex + k01 * ey + k02 * ez
             yy = k10 * ex + k11 * ey + k12 * ez
             yz = k20 * ex + k21 * ey + k22 * ez
-            w1x, w1y, w1z, det_o = _implicit_rate(  # g = mu - 2 (eta y + eps x y)
+            w1x, w1y, w1z, det_o = _implicit_rate(
                 Mo.tolist(), Do.tolist(), K, w0x, w0y, w0z,
-                mx - 2.0 * (eta * yx + ey * yz - ez * yy),
-                my - 2.0 * (eta * yy + ez * yx - ex * yz),
-                mz - 2.0 * (eta * yz + ex * yy - ey * yx),
-                h,
+                *_torque_input(mx, my, mz, ex, ey, ez, eta, yx, yy, yz), h,
             )
         except (AttributeError, TypeError, ValueError):
             raise ValueError(
@@ -381,10 +392,7 @@ class Admittance:
             fx, fy, fz, mx, my, mz = wrench_error_base.tolist()
             nx, ny, nz = n_base.tolist()
         except (AttributeError, TypeError, ValueError):
-            raise ValueError(
-                "Admittance.step_aligned: wrench_error_base must be a (6,) ndarray, n_base a "
-                "non-zero (3,) ndarray and each gain set six numbers"
-            ) from None
+            raise ValueError(_ALIGNED_INPUT_ERROR) from None
         return self.step_aligned_floats(fx, fy, fz, mx, my, mz, nx, ny, nz,
                                         position_gains, orientation_gains, dt)
 
@@ -420,23 +428,17 @@ class Admittance:
                 fx - (pkf * x0x + kd * nx), fy - (pkf * x0y + kd * ny),
                 fz - (pkf * x0z + kd * nz), h,
             )
-            # orientation: y = Ko eps, g = mu - 2 (eta y + eps x y)
+            # orientation: y = Ko eps
             ex, ey, ez, eta = self._qs
             w0x, w0y, w0z = self._ws
             kd = (okc - okf) * (nx * ex + ny * ey + nz * ez) / n2
             yx, yy, yz = okf * ex + kd * nx, okf * ey + kd * ny, okf * ez + kd * nz
             w1x, w1y, w1z, det_o = _aligned_rate(
                 nx, ny, nz, n2, omf, omc, odf, odc, okf, okc, w0x, w0y, w0z,
-                mx - 2.0 * (eta * yx + ey * yz - ez * yy),
-                my - 2.0 * (eta * yy + ez * yx - ex * yz),
-                mz - 2.0 * (eta * yz + ex * yy - ey * yx),
-                h,
+                *_torque_input(mx, my, mz, ex, ey, ez, eta, yx, yy, yz), h,
             )
         except (TypeError, ValueError, ZeroDivisionError):
-            raise ValueError(
-                "Admittance.step_aligned: wrench_error_base must be a (6,) ndarray, n_base a "
-                "non-zero (3,) ndarray and each gain set six numbers"
-            ) from None
+            raise ValueError(_ALIGNED_INPUT_ERROR) from None
         return self._commit(det_p, det_o, x0x, x0y, x0z, v0x, v0y, v0z, v1x, v1y, v1z,
                             ex, ey, ez, eta, w0x, w0y, w0z, w1x, w1y, w1z, h)
 

@@ -383,7 +383,10 @@ def _write_npz(path: Path, journal_path: Path, columns: Sequence[Column],
         path, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True
     ) as zf:
         read_header = {(1, 0): fmt.read_array_header_1_0, (2, 0): fmt.read_array_header_2_0}
-        shape, fortran, j_dtype = read_header[fmt.read_magic(src)](src)
+        version = fmt.read_magic(src)
+        if version not in read_header:  # the writer only writes 1.0 / 2.0 headers
+            raise ValueError(f"{journal_path}: not a journal (.npy format {version})")
+        shape, fortran, j_dtype = read_header[version](src)
         if fortran or len(shape) != 1:
             raise ValueError(f"{journal_path}: not a journal (shape {shape})")
         n = shape[0]

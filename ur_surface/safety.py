@@ -533,12 +533,11 @@ class SampleGuard:
         d0, d1, d2, d3, d4, d5 = a0 - b0, a1 - b1, a2 - b2, a3 - b3, a4 - b4, a5 - b5
         if d0 * d0 + d1 * d1 + d2 * d2 > s_speed or d3 * d3 + d4 * d4 + d5 * d5 > s_ang:
             return FaultCode.SPIKE_SPEED
-        a0, a1, a2 = p[0], p[1], p[2]
-        b0, b1, b2 = self._p[0], self._p[1], self._p[2]
-        d0, d1, d2 = a0 - b0, a1 - b1, a2 - b2
+        lp = self._p
+        d0, d1, d2 = p[0] - lp[0], p[1] - lp[1], p[2] - lp[2]
         if d0 * d0 + d1 * d1 + d2 * d2 > s_pos:
             return FaultCode.SPIKE_POSE
-        self._quat_new = q_new = quat_wxyz_from_rotvec(p[3], p[4], p[5])  # kept for _accept
+        self._quat_new = q_new = _quat_from_rotvec(p)  # kept for _accept
         if not quat_wxyz_angle(self._quat, q_new) <= self._lim.spike_rotation:
             return FaultCode.SPIKE_POSE
         return FaultCode.NONE

@@ -187,8 +187,8 @@ class RTDEDriver(Driver):
         > 0) so that the first :meth:`read_state` is real data. None within ``timeout`` [s]:
         disconnect and raise :class:`ConnectionLostError`."""
         t_end = time.monotonic() + timeout
-        why = f"connected to the robot at {self.host} but no RTDE data arrived within " \
-              f"{timeout:.1f} s"
+        why = (f"connected to the robot at {self.host} but no RTDE data arrived within "
+               f"{timeout:.1f} s")
         try:
             while self._receive.getTimestamp() <= 0.0:
                 if time.monotonic() > t_end:
