@@ -18,9 +18,10 @@ the world y or x axis through its centre (checked by ``tests/sim/test_kinematics
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ur_surface.fields import spec
+from ur_surface.robot_models import DEFAULT_MODEL, MODEL_NAMES, ur_model
 
 _PI = math.pi
 
@@ -33,14 +34,11 @@ def _check_length(name: str, values: tuple, n: int) -> None:
 
 # --- plant: one simulated arm ---------------------------------------------------------------
 
-UR5E_Q_MIN = (-2 * _PI, -2 * _PI, -_PI, -2 * _PI, -2 * _PI, -2 * _PI)
-UR5E_Q_MAX = (2 * _PI, 2 * _PI, _PI, 2 * _PI, 2 * _PI, 2 * _PI)
-UR5E_QD_MAX = (_PI, _PI, _PI, _PI, _PI, _PI)
 
 
 @dataclass(frozen=True)
 class PlantParams:
-    """Servo tracking and kinematic limits of one simulated UR5e (:mod:`ur_surface_sim.plant`).
+    """Servo tracking and kinematic limits of the simulated arms (:mod:`ur_surface_sim.plant`).
 
     servoL is modelled as two cascaded first-order lags in joint space on the IK of the
     Cartesian target, total equivalent delay
@@ -56,10 +54,15 @@ class PlantParams:
         2.0, "s", "servoL lag term divided by servoL gain (T = f*lookahead + g/gain)",
         min=0.0, max=100.0
     )
-    q_min: tuple[float, ...] = spec(UR5E_Q_MIN, "rad", "lower joint limits (6,)")
-    q_max: tuple[float, ...] = spec(UR5E_Q_MAX, "rad", "upper joint limits (6,)")
-    qd_max: tuple[float, ...] = spec(
-        UR5E_QD_MAX, "rad/s", "joint speed limits (6,); exceeding one is a protective stop"
+    q_min: tuple[float, ...] | None = spec(
+        None, "rad", "lower joint limits (6,); null: the arm model's (UR datasheet)"
+    )
+    q_max: tuple[float, ...] | None = spec(
+        None, "rad", "upper joint limits (6,); null: the arm model's (UR datasheet)"
+    )
+    qd_max: tuple[float, ...] | None = spec(
+        None, "rad/s", "joint speed limits (6,), exceeding one is a protective stop; null: "
+        "the arm model's (UR datasheet)"
     )
     reach_tolerance: float = spec(
         1e-3, "m", "IK tracking residual beyond which the target is out of reach", min=1e-6, max=0.1
@@ -82,12 +85,33 @@ class PlantParams:
 
     def __post_init__(self) -> None:
         for name in ("q_min", "q_max", "qd_max"):
-            _check_length(name, getattr(self, name), 6)
-        for i, (lo, hi) in enumerate(zip(self.q_min, self.q_max, strict=True)):
-            if not lo < hi:
-                raise ValueError(f"q_min: expected q_min[{i}] < q_max[{i}], got {lo} and {hi}")
-        if not all(v > 0.0 for v in self.qd_max):
+            if getattr(self, name) is not None:
+                _check_length(name, getattr(self, name), 6)
+        if self.q_min is not None or self.q_max is not None:  # a null one: the model's (the
+            m = ur_model(DEFAULT_MODEL)  # same on every model; limits() checks the arm's own)
+            check_joint_limits(self.q_min or m.q_min, self.q_max or m.q_max)
+        if self.qd_max is not None and not all(v > 0.0 for v in self.qd_max):
             raise ValueError(f"qd_max: expected positive joint speed limits, got {self.qd_max}")
+
+    def limits(self, model: str) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """``(q_min, q_max, qd_max)`` (6,) each [rad, rad/s] of an arm ``model``: these
+        parameters where set, the model's published figures (:mod:`ur_surface.robot_models`)
+        where null."""
+        m = ur_model(model)
+        q_min = self.q_min if self.q_min is not None else m.q_min
+        q_max = self.q_max if self.q_max is not None else m.q_max
+        try:
+            check_joint_limits(q_min, q_max)
+        except ValueError as exc:  # one of the two is the model's
+            raise ValueError(f"plant.{exc}") from None
+        return q_min, q_max, self.qd_max if self.qd_max is not None else m.qd_max
+
+
+def check_joint_limits(q_min: tuple[float, ...], q_max: tuple[float, ...]) -> None:
+    """ValueError ``q_min: expected q_min[i] < q_max[i] ...`` unless every pair is ordered."""
+    for i, (lo, hi) in enumerate(zip(q_min, q_max, strict=True)):
+        if not lo < hi:
+            raise ValueError(f"q_min: expected q_min[{i}] < q_max[{i}], got {lo} and {hi}")
 
 
 # --- contact and F/T sensor -----------------------------------------------------------------
@@ -199,16 +223,17 @@ class SurfaceParams:
 
 @dataclass(frozen=True)
 class RobotParams:
-    """One simulated UR5e placed in the world."""
+    """One simulated UR arm placed in the world."""
 
     name: str = spec("follower", "", "robot name")
     base_pose_world: tuple[float, ...] = spec(
         (0.0, 0.0, 0.0, 0.0, 0.0, 0.0), "m, rad", "robot base frame in the world (6,)"
     )
-    q_init: tuple[float, ...] = spec(
-        (0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0),
+    q_init: tuple[float, ...] | None = spec(
+        None,
         "rad",
-        "joint positions at start (6,); also selects the IK branch that is tracked",
+        "joint positions at start (6,); also selects the IK branch that is tracked; null: the "
+        "home pose (the tool flange where the paper's UR5e has it, pointing down) on this arm",
     )
     tcp_offset_flange: tuple[float, ...] = spec(
         (0.0, 0.0, 0.1, 0.0, 0.0, 0.0), "m, rad", "TCP in the flange frame at start (6,)"
@@ -218,34 +243,68 @@ class RobotParams:
         "m",
         "contact point of the tool in the flange frame (3,); the TCP need not coincide",
     )
+    model: str | None = spec(
+        None, "", "arm model (UR's DH table, joint and speed limits); null: robot.model",
+        choices=MODEL_NAMES,
+    )
 
     def __post_init__(self) -> None:
         for name, n in (("base_pose_world", 6), ("q_init", 6), ("tcp_offset_flange", 6),
                         ("tool_tip_flange", 3)):
-            _check_length(name, getattr(self, name), n)
+            if getattr(self, name) is not None:
+                _check_length(name, getattr(self, name), n)
 
+
+#: The follower's home on the paper's UR5e: tool flange at (0.45, 0, 0.35) in its base frame,
+#: pointing down (the tool tip 50 mm above the plate centre). A robot with ``q_init: null``
+#: starts with its flange at this pose (inverse kinematics on its own model, on this branch).
+HOME_MODEL = "ur5e"
+HOME_Q = (2.84086, -1.65957, 2.0143, -1.92553, -1.5708, -1.87153)
 
 # Default follower: base at the world origin, tool pointing down, tool tip 50 mm above the
-# plate centre (world (0.45, 0, 0.25)).
+# plate centre (world (0.45, 0, 0.25)); its model and joints follow robot.model.
 FOLLOWER_DEFAULT = RobotParams(
     name="follower",
     base_pose_world=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    q_init=(2.84086, -1.65957, 2.0143, -1.92553, -1.5708, -1.87153),
+    q_init=None,
     tcp_offset_flange=(0.0, 0.0, 0.1, 0.0, 0.0, 0.0),
     tool_tip_flange=(0.0, 0.0, 0.1),
 )
 
-# Default plate robot: base at world (1.15, 0, 0) facing the follower (yaw pi); flange
-# horizontal at world (0.65, 0, 0.19), pointing at the follower; the plate surface is 0.2 m in
-# front of the flange (centre at world (0.45, 0, 0.2), normal +z); its TCP is the plate centre
-# (1 cm under the surface), the pivot of the plate motion.
+# Default plate robot (a UR5e, as in the paper): base at world (1.15, 0, 0) facing the follower
+# (yaw pi); flange horizontal at world (0.65, 0, 0.19), pointing at the follower; the plate
+# surface is 0.2 m in front of the flange (centre at world (0.45, 0, 0.2), normal +z); its TCP is
+# the plate centre (1 cm under the surface), the pivot of the plate motion.
 PLATE_ROBOT_DEFAULT = RobotParams(
     name="plate",
     base_pose_world=(1.15, 0.0, 0.0, 0.0, 0.0, _PI),
     q_init=(2.8022, -1.31594, 2.12596, -0.81003, 1.2314, 1.5708),
     tcp_offset_flange=(0.0, 0.0, 0.2, 0.0, 0.0, 0.0),
     tool_tip_flange=(0.0, 0.0, 0.0),
+    model="ur5e",
 )
+
+
+def resolved_robot(r: RobotParams, plant: PlantParams, model: str = DEFAULT_MODEL) -> RobotParams:
+    """``r`` with its ``model`` (``model`` where null) and its start joints (the home where
+    null) filled in, the joints checked against the limits; ValueError ``robots: ...``."""
+    name = r.model or model
+    q_min, q_max, _ = plant.limits(name)
+    if r.q_init is not None:
+        q = r.q_init
+    else:
+        from ur_surface_sim.kinematics import home_joints
+
+        q = home_joints(name)
+    for j, v in enumerate(q):
+        if not q_min[j] <= v <= q_max[j]:
+            raise ValueError(
+                f"robots: q_init[{j}] of {r.name!r} is {v}, outside the joint limits "
+                f"plant.q_min/q_max [{q_min[j]}, {q_max[j]}]"
+            )
+    if name == r.model and q is r.q_init:
+        return r
+    return replace(r, model=name, q_init=tuple(q))
 
 
 # --- fault schedule -------------------------------------------------------------------------
@@ -320,14 +379,17 @@ class SimConfig:
         for i, f in enumerate(self.faults):
             if f.robot not in names:
                 raise ValueError(f"faults[{i}].robot: expected one of {names}, got {f.robot!r}")
-        lo, hi = self.plant.q_min, self.plant.q_max
-        for r in self.robots:
-            for j, q in enumerate(r.q_init):
-                if not lo[j] <= q <= hi[j]:
-                    raise ValueError(
-                        f"robots: q_init[{j}] of {r.name!r} is {q}, outside the joint limits "
-                        f"plant.q_min/q_max [{lo[j]}, {hi[j]}]"
-                    )
+        self.with_models()  # start joints within the limits (robot.model's: Config binds it)
+
+    def with_models(self, model: str = DEFAULT_MODEL) -> SimConfig:
+        """This section with every robot's model (``model``, the configured ``robot.model``,
+        where null) and start joints filled in (:func:`resolved_robot`); ValueError
+        ``robots: ...`` when a robot's start joints are outside its limits or its model does
+        not reach the home pose."""
+        robots = tuple(resolved_robot(r, self.plant, model) for r in self.robots)
+        if all(a is b for a, b in zip(robots, self.robots, strict=True)):
+            return self
+        return replace(self, robots=robots)
 
     def robot(self, name: str) -> RobotParams:
         """The robot called ``name``; KeyError naming the known ones otherwise."""

@@ -21,6 +21,7 @@ import pinocchio as pin
 from ur_surface.drivers.base import RuntimeState
 from ur_surface.preflight.findings import FAIL, PASS, Finding
 from ur_surface.preflight.robot_checks import RobotSnapshot
+from ur_surface.robot_models import dashboard_name
 from ur_surface_sim.kinematics import pose_to_se3
 from ur_surface_sim.world import World
 
@@ -93,7 +94,7 @@ def probe_mock(config, window: float = 2.0) -> RobotSnapshot:
     s = RobotSnapshot(
         robot_mode=int(rep.robot_mode), safety_mode=int(rep.safety_mode),
         # no other program can be running on the mock
-        runtime_state=int(RuntimeState.STOPPED), version="mock", model="",
+        runtime_state=int(RuntimeState.STOPPED), version="mock", model=dashboard_name(arm.model),
         q=np.array(rep.actual_q), tcp_pose_base=np.array(rep.actual_TCP_pose),
         payload_mass=float("nan") if mass is None else float(mass),
         payload_cog_flange=np.full(3, np.nan) if cog is None else np.asarray(cog, dtype=float),

@@ -1,4 +1,4 @@
-"""The simulated world: UR5e arms with base poses, surfaces (static or carried), contact, faults.
+"""The simulated world: UR arms with base poses, surfaces (static or carried), contact, faults.
 
 Physics is written once here and in :mod:`ur_surface_sim.plant` / :mod:`ur_surface_sim.contact`;
 the two doors into
@@ -91,7 +91,9 @@ class World:
     """
 
     def __init__(self, config: SimConfig | None = None) -> None:
-        self.config = config if config is not None else SimConfig()
+        # every robot with its model and start joints (robot.model's when built from a full
+        # config; the UR5e for a bare SimConfig)
+        self.config = (config if config is not None else SimConfig()).with_models()
         cfg = self.config
         names = [r.name for r in cfg.robots]
         if len(set(names)) != len(names):

@@ -1,9 +1,7 @@
 """Kinematic models of the UR e-series and UR20/UR30 arms, built with pinocchio from UR's DH tables.
 
-UR publishes standard (distal) Denavit-Hartenberg parameters per joint i (Universal Robots,
-"DH parameters for calculations of kinematics and dynamics"):
-``T_{i-1,i} = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, with ``alpha = (pi/2, 0, 0, pi/2,
--pi/2, 0)`` for every model. The model is a chain of six revolute-z joints; joint i+1 sits at
+The figures (UR's DH tables, joint and speed limits, reach) are in
+:mod:`ur_surface.robot_models`. The model is a chain of six revolute-z joints; joint i+1 sits at
 ``Tz(d_i) Tx(a_i) Rx(alpha_i)`` in joint i's frame and the flange at the same transform after
 joint 6. Frames: ``"flange"`` (UR's tool flange, tool0) and ``"tcp"`` (flange * TCP offset, set
 by :meth:`URKinematics.set_tcp`). Poses are in the robot's base frame (UR's base, z up), joint
@@ -14,84 +12,20 @@ millimetres off the nominal chain, not published per arm), so a reach check on t
 a margin, and a pose computed from joint angles here is not the controller's ``actual_TCP_pose``
 to the millimetre.
 
-Joint limits: every e-series joint turns +-2 pi (UR datasheets); the elbow is limited to +-pi
-here, as on the arm, where beyond that the links collide. Joint speed limits [rad/s] and reach
-[m] are the datasheets'.
-
 Pure maths: no driver, file or simulator knows of this module's callers.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-_PI = math.pi
-_ALPHA = (_PI / 2, 0.0, 0.0, _PI / 2, -_PI / 2, 0.0)
-_Q_LIM = (2 * _PI, 2 * _PI, _PI, 2 * _PI, 2 * _PI, 2 * _PI)
+from ur_surface.robot_models import DEFAULT_MODEL, MODEL_NAMES, UR_MODELS, URModel, ur_model
 
-
-@dataclass(frozen=True)
-class URModel:
-    """One arm's published figures: DH ``a``, ``d`` [m] (alpha is common), joint limits [rad],
-    joint speed limits [rad/s], reach [m] (datasheet).
-    """
-
-    name: str
-    a: tuple[float, ...]
-    d: tuple[float, ...]
-    qd_max: tuple[float, ...]
-    reach: float
-    alpha: tuple[float, ...] = _ALPHA
-    q_max: tuple[float, ...] = _Q_LIM
-
-    @property
-    def q_min(self) -> tuple[float, ...]:
-        """Lower joint limits (6,) [rad]."""
-        return tuple(-v for v in self.q_max)
-
-
-def _deg(*v: float) -> tuple[float, ...]:
-    return tuple(math.radians(x) for x in v)
-
-
-#: the models ``robot.model`` can name
-UR_MODELS: dict[str, URModel] = {
-    m.name: m
-    for m in (
-        URModel("ur3e", (0.0, -0.24355, -0.2132, 0.0, 0.0, 0.0),
-                (0.15185, 0.0, 0.0, 0.13105, 0.08535, 0.0921),
-                _deg(180, 180, 180, 360, 360, 360), 0.5),
-        URModel("ur5e", (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0),
-                (0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996),
-                _deg(180, 180, 180, 180, 180, 180), 0.85),
-        URModel("ur10e", (0.0, -0.6127, -0.57155, 0.0, 0.0, 0.0),
-                (0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655),
-                _deg(120, 120, 180, 180, 180, 180), 1.3),
-        URModel("ur16e", (0.0, -0.4784, -0.36, 0.0, 0.0, 0.0),
-                (0.1807, 0.0, 0.0, 0.17415, 0.11985, 0.11655),
-                _deg(120, 120, 180, 180, 180, 180), 0.9),
-        URModel("ur20", (0.0, -0.862, -0.7287, 0.0, 0.0, 0.0),
-                (0.2363, 0.0, 0.0, 0.201, 0.1593, 0.1543),
-                _deg(120, 120, 150, 210, 210, 210), 1.75),
-        URModel("ur30", (0.0, -0.637, -0.5037, 0.0, 0.0, 0.0),
-                (0.2363, 0.0, 0.0, 0.201, 0.1593, 0.1543),
-                _deg(120, 120, 150, 210, 210, 210), 1.3),
-    )
-}
-MODEL_NAMES = tuple(UR_MODELS)
-
-
-def ur_model(name: str) -> URModel:
-    """The published figures of ``name`` (ValueError naming the known models otherwise)."""
-    try:
-        return UR_MODELS[name.lower()]
-    except KeyError:
-        known = ", ".join(MODEL_NAMES)
-        raise ValueError(f"unknown robot model {name!r} (known: {known})") from None
+__all__ = ["DEFAULT_MODEL", "MODEL_NAMES", "UR_MODELS", "URKinematics", "URModel", "build_model",
+           "pose_to_se3", "se3_to_pose", "ur_model"]
 
 
 def _dh_placement(a: float, d: float, alpha: float) -> pin.SE3:

@@ -9,12 +9,12 @@ PolyScope 5's wording, which the client parses (``Stopped``, ``true``, a version
 from __future__ import annotations
 
 from ur_surface.drivers.base import RobotMode, RuntimeState, SafetyBit
+from ur_surface.robot_models import DEFAULT_MODEL, dashboard_name
 from ur_surface_sim.fake_controller.controller import FakeRobot
 
 WELCOME = b"Connected: Universal Robots Dashboard Server\n"
 POLYSCOPE_VERSION = "URSoftware 5.15.0.0 (fake_controller)"
 SERIAL_NUMBER = "20235500001"
-ROBOT_MODEL = "UR5"
 
 _RUNTIME_NAMES = {
     RuntimeState.STOPPING: "STOPPING",
@@ -50,8 +50,9 @@ def answer(robot: FakeRobot, line: str) -> tuple[str, bool]:
         return "Version: 5.15.0", False
     if low == "get serial number":
         return SERIAL_NUMBER, False
-    if low == "get robot model":
-        return ROBOT_MODEL, False
+    if low == "get robot model":  # the simulated arm's model (robot.model)
+        arm = getattr(robot.backend, "arm", None)
+        return dashboard_name(getattr(arm, "model", DEFAULT_MODEL)), False
     if low == "is in remote control":
         return "true", False
     if low == "stop":

@@ -32,7 +32,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from ur_surface_sim.kinematics import Ur5eKinematics, pose_to_se3, se3_to_pose
+from ur_surface.kinematics import URKinematics
+from ur_surface_sim.kinematics import pose_to_se3, se3_to_pose
 
 #: servo settings the generators stream with (the stiffest UR allows)
 LOOKAHEAD_TIME = 0.03
@@ -65,7 +66,7 @@ class MotionGenerator:
         self._wrench = np.zeros(6)
         self._limits = np.zeros(6)
         self._target = np.zeros(6)
-        self._kin = Ur5eKinematics()  # own model data: the arm's must not be overwritten
+        self._kin = URKinematics(arm.model)  # own model data: the arm's must not be overwritten
 
     @property
     def active(self) -> bool:
@@ -82,7 +83,7 @@ class MotionGenerator:
             self.log(f"{arm.name}: moveJ refused: target {q1.tolist()}, speed {speed}, "
                      f"acceleration {acceleration}")
             return False
-        lo, hi = np.asarray(arm.params.q_min), np.asarray(arm.params.q_max)
+        lo, hi = arm.kin.q_min, arm.kin.q_max
         if np.any(q1 < lo) or np.any(q1 > hi):
             arm.protective_stop("moveJ target beyond a joint limit")
             return False

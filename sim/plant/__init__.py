@@ -1,4 +1,4 @@
-"""One simulated UR5e: servoL / moveL / servoStop tracking, joint limits, reach faults, status.
+"""One simulated UR arm (``robot.model``): servoL / moveL / servoStop, joint limits, status.
 
 :class:`SimArm` is the per-robot command and state API that both doors into the world use: the
 in-process :class:`ur_surface_sim.mock_driver.MockDriver` and the protocol-level fake controller

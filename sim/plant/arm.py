@@ -1,4 +1,4 @@
-"""One simulated UR5e's commands and status (:class:`SimArm`); see :mod:`ur_surface_sim.plant`."""
+"""One simulated UR arm's commands and status (:class:`SimArm`); see :mod:`ur_surface_sim.plant`."""
 
 from __future__ import annotations
 
@@ -8,9 +8,10 @@ import numpy as np
 import pinocchio as pin
 
 from ur_surface.drivers.base import RobotMode, RobotStatusBit, RuntimeState, SafetyBit
+from ur_surface.kinematics import URKinematics
 from ur_surface_sim.contact import FtSensor
-from ur_surface_sim.kinematics import Ur5eKinematics, pose_to_se3
-from ur_surface_sim.params import FtParams, PlantParams, RobotParams
+from ur_surface_sim.kinematics import pose_to_se3
+from ur_surface_sim.params import FtParams, PlantParams, RobotParams, resolved_robot
 from ur_surface_sim.plant.motion import ArmMotion
 from ur_surface_sim.plant.state import _Q_IN, _Q_OUT, ArmState, Motion, SafetyMode
 
@@ -21,7 +22,9 @@ _SERVO = Motion.SERVO
 
 
 class SimArm(ArmMotion):
-    """One simulated UR5e in a :class:`ur_surface_sim.world.World` (base frame = UR's base frame).
+    """One simulated UR arm in a :class:`ur_surface_sim.world.World` (base frame = UR's base
+    frame), of the model ``robot.model`` (its DH table, joint and speed limits, from
+    :mod:`ur_surface.robot_models`; the UR5e where null).
 
     Commands return ``True`` when accepted, ``False`` when the controller would refuse them
     (program not running, safety stop active, target out of reach or beyond a joint limit: the
@@ -36,6 +39,7 @@ class SimArm(ArmMotion):
     def __init__(
         self, robot: RobotParams, plant: PlantParams, ft: FtSensor | None = None
     ) -> None:
+        robot = resolved_robot(robot, plant)
         self.name = robot.name
         self.params = plant
         #: the F/T sensor model (noise-free, unbiased unless given)
@@ -55,13 +59,15 @@ class SimArm(ArmMotion):
 
     def _init_kinematics(self, robot: RobotParams, plant: PlantParams) -> None:
         """The pinocchio model with the tool tip frame, joint limits, live frame references."""
-        self.kin = Ur5eKinematics(plant.q_min, plant.q_max)
-        self._q_min = list(plant.q_min)
-        self._q_max = list(plant.q_max)
+        q_min, q_max, qd_max = plant.limits(robot.model)
+        self.kin = URKinematics(robot.model, q_min, q_max)
+        self.model = self.kin.spec.name  #: the arm model, e.g. "ur5e"
+        self._q_min = list(q_min)
+        self._q_max = list(q_max)
         self._q_limits = tuple(zip(self._q_min, self._q_max, strict=True))
         self._ik_damping = plant.ik_damping
         self._reach_tolerance = plant.reach_tolerance
-        self._qd_max = list(plant.qd_max)
+        self._qd_max = list(qd_max)
         self._qd_max_min = min(self._qd_max)
         # the tool tip (contact point) is one more frame of the model
         self.tool_tip_flange = np.array(robot.tool_tip_flange, dtype=float)

@@ -43,6 +43,25 @@ def test_fails_give_the_line_and_exit_1(capsys, overrides, item, words) -> None:
     assert any(item in line and words in line for line in fails), out
 
 
+@pytest.mark.parametrize("model", ["ur10e", "ur16e"])
+def test_the_mock_is_the_configured_model(capsys, model) -> None:
+    code, out, _ = check(capsys, "--set", f"robot.model={model}")
+    assert code == 0, out
+    lines = out.splitlines()
+    name = model.upper().removesuffix("E")
+    assert any(x.startswith("PASS  robot model") and f"{name} ({model})" in x for x in lines), out
+    # the mock's joints and TCP pose agree through the model's DH table
+    assert any(x.startswith("PASS  TCP") for x in lines), out
+
+
+def test_a_start_pose_the_ur5e_reaches_fails_on_the_ur3e(capsys) -> None:
+    assert check(capsys)[0] == 0
+    code, out, _ = check(capsys, "--set", "robot.model=ur3e")
+    assert code == 1
+    fails = [line for line in out.splitlines() if line.startswith("FAIL")]
+    assert len(fails) == 1 and "reach" in fails[0] and "UR3E" in fails[0], out
+
+
 def test_path_through_a_singularity(capsys, tmp_path) -> None:
     t = np.linspace(0.0, 20.0, 41)
     rows = np.column_stack([t, -0.40 * t / 20.0, np.zeros((41, 5))])

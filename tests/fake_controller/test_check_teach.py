@@ -87,6 +87,20 @@ def test_check_unreachable_start_pose(fake_robot) -> None:
     assert any("reach" in line and "task.start_pose_base" in line for line in fails(p))
 
 
+@pytest.mark.fake_robot(args=["--set", "robot.model=ur10e"])
+def test_the_fake_is_the_configured_model(fake_robot) -> None:
+    # a UR10e fake: its joints, TCP pose and dashboard agree with a ur10e config ...
+    p = check(fake_robot.host, "--set", "robot.model=ur10e")
+    assert p.returncode == 0, p.stdout + p.stderr
+    lines = p.stdout.splitlines()
+    assert any(x.startswith("PASS  robot model") and "UR10 (ur10e)" in x for x in lines)
+    assert any(x.startswith("PASS  TCP") for x in lines), p.stdout
+    # ... and a ur5e config is told which arm it is talking to
+    p = check(fake_robot.host)
+    assert p.returncode == 1
+    assert any("robot model" in x and "UR10" in x and "robot.model" in x for x in fails(p))
+
+
 def test_teach_prints_a_start_pose_that_run_reaches_within_1_mm(fake_robot, tmp_path) -> None:
     host = fake_robot.host
     p = cli("teach", "--config", CONFIG, "--robot-ip", host)

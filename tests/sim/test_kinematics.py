@@ -14,8 +14,11 @@ import pinocchio as pin
 import pytest
 from scipy.spatial.transform import Rotation
 
+from ur_surface.robot_models import UR_MODELS
 from ur_surface_sim.kinematics import Ur5eKinematics, pose_to_se3, se3_to_pose
-from ur_surface_sim.params import FOLLOWER_DEFAULT, PLATE_ROBOT_DEFAULT, UR5E_Q_MAX, UR5E_Q_MIN
+from ur_surface_sim.params import FOLLOWER_DEFAULT, HOME_Q, PLATE_ROBOT_DEFAULT
+
+UR5E_Q_MIN, UR5E_Q_MAX = UR_MODELS["ur5e"].q_min, UR_MODELS["ur5e"].q_max
 
 # Universal Robots, "DH parameters for calculations of kinematics and dynamics" (UR5e row),
 # typed here again so that a typo in the module shows
@@ -102,7 +105,7 @@ def test_jacobian_maps_qd_to_the_tcp_twist_in_base_axes(kin: Ur5eKinematics) -> 
 
 
 def test_ik_is_consistent_with_fk(kin: Ur5eKinematics) -> None:
-    q_ref = np.array(FOLLOWER_DEFAULT.q_init)
+    q_ref = np.array(HOME_Q)
     for _ in range(10):
         q_true = q_ref + rng.uniform(-0.3, 0.3, 6)
         target = kin.fk(q_true)[1].copy()
@@ -112,7 +115,7 @@ def test_ik_is_consistent_with_fk(kin: Ur5eKinematics) -> None:
 
 
 def test_ik_reports_an_out_of_reach_target(kin: Ur5eKinematics) -> None:
-    q0 = np.array(FOLLOWER_DEFAULT.q_init)
+    q0 = np.array(HOME_Q)
     far = pin.SE3(np.eye(3), np.array([1.5, 0.0, 0.3]))  # the UR5e reaches 0.85 m
     _, dp, _ = kin.ik(far, q0)
     assert dp > 0.4
@@ -134,7 +137,7 @@ def _within_limits(q: np.ndarray) -> bool:
 def test_default_follower_starts_above_the_plate_centre_tool_down() -> None:
     kin = Ur5eKinematics()
     kin.set_tcp(np.array(FOLLOWER_DEFAULT.tcp_offset_flange))
-    _, tcp = kin.fk(np.array(FOLLOWER_DEFAULT.q_init))
+    _, tcp = kin.fk(np.array(HOME_Q))
     np.testing.assert_allclose(tcp.translation, [0.45, 0.0, 0.25], atol=1e-4)
     np.testing.assert_allclose(tcp.rotation[:, 2], [0.0, 0.0, -1.0], atol=1e-4)
 
@@ -142,7 +145,7 @@ def test_default_follower_starts_above_the_plate_centre_tool_down() -> None:
 def test_default_cell_reaches_the_circle_on_the_tilted_plate() -> None:
     kin = Ur5eKinematics()
     kin.set_tcp(np.array(FOLLOWER_DEFAULT.tcp_offset_flange))
-    q = np.array(FOLLOWER_DEFAULT.q_init)
+    q = np.array(HOME_Q)
     down = Rotation.from_rotvec([math.pi, 0.0, 0.0])
     for tilt_axis in ("y", "x"):
         for tilt in (-math.pi / 12, 0.0, math.pi / 12):

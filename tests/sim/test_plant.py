@@ -13,8 +13,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from ur_surface.drivers.base import RuntimeState, SafetyBit
+from ur_surface.robot_models import UR_MODELS
 from ur_surface_sim.kinematics import Ur5eKinematics
-from ur_surface_sim.params import FOLLOWER_DEFAULT, PlantParams
+from ur_surface_sim.params import FOLLOWER_DEFAULT, HOME_Q, PlantParams
 from ur_surface_sim.plant import Motion, SimArm
 
 DT = 0.002
@@ -107,8 +108,8 @@ def test_out_of_reach_servo_target_is_a_protective_stop() -> None:
 
 
 def test_joint_limit_is_a_protective_stop() -> None:
-    q6 = FOLLOWER_DEFAULT.q_init[5]
-    q_max = (*PlantParams().q_max[:5], q6 + 0.05)
+    q6 = HOME_Q[5]
+    q_max = (*UR_MODELS["ur5e"].q_max[:5], q6 + 0.05)
     arm = make_arm(q_max=q_max)
     target = arm.tcp_pose_base.copy()  # turn the tool about its own z: joint 6 only
     target[3:] = (Rotation.from_rotvec(target[3:]) * Rotation.from_rotvec([0, 0, 0.2])).as_rotvec()

@@ -405,6 +405,12 @@ class Config:
     def __post_init__(self) -> None:
         if self.sim is None:  # the provider's defaults (None if no package provides it)
             object.__setattr__(self, "sim", extension_default("sim"))
+        bind = getattr(self.sim, "with_models", None)  # the simulated arm is robot.model
+        if bind is not None:
+            try:
+                object.__setattr__(self, "sim", bind(self.robot.model))
+            except ValueError as exc:
+                raise ValueError(f"sim.{exc}") from None
         if self.task.contact_force_threshold >= self.controller.desired_force:
             raise ValueError(
                 "task.contact_force_threshold: expected less than controller.desired_force "
