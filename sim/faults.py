@@ -26,6 +26,13 @@ delay              the reported state is ``magnitude`` seconds old for ``duratio
                    prepare`): a delay injected at run time (``World.inject``) with less
                    history than ``magnitude`` replays the oldest recorded state, i.e. the
                    reported state freezes until the history is long enough.
+speed_slider       the teach pendant's speed slider moves to ``magnitude`` (0..1): the
+                   program's motions slow down, ``speed_scaling`` reads it. Latched (a
+                   setting, not a fault: it rides on the schedule to be injectable).
+push               a hand pushes the tool: a force of ``magnitude`` [N] along axis ``axis``
+                   (0..2: x, y, z) of the flange frame, at the tool tip, for ``duration`` (0:
+                   latched); it adds to the contact wrench the F/T sensor reads (the arm is
+                   position controlled: it does not give way, except in force mode).
 =================  ===========================================================================
 
 Signals map to RTDE fields: force -> actual_TCP_force, speed -> actual_TCP_speed, pose ->
@@ -68,6 +75,10 @@ def check_fault(f: FaultParams, robot_names: Iterable[str]) -> None:
         raise ValueError(f"sim.faults: unknown signal {f.signal!r} (expected {FAULT_SIGNALS})")
     if not -1 <= f.axis <= 5:
         raise ValueError(f"sim.faults: axis must be -1..5, got {f.axis}")
+    if f.kind == "speed_slider" and not 0.0 <= f.magnitude <= 1.0:
+        raise ValueError(f"sim.faults: speed_slider magnitude must be in 0..1, got {f.magnitude}")
+    if f.kind == "push" and f.axis not in (0, 1, 2):
+        raise ValueError(f"sim.faults: push axis must be 0, 1 or 2 (flange x, y, z), got {f.axis}")
     if f.kind == "delay" and not 0.0 < f.magnitude <= HISTORY_SECONDS:
         raise ValueError(f"sim.faults: delay magnitude must be in (0, {HISTORY_SECONDS}] s")
 
@@ -203,6 +214,12 @@ def apply_fault(
     elif k == "delay":
         link.delay = f.magnitude
         link.delay_until = latched_end
+    elif k == "speed_slider":
+        arm.set_speed_slider(f.magnitude)
+    elif k == "push":
+        force = np.zeros(3)
+        force[f.axis] = f.magnitude
+        arm.push(force, latched_end)
     elif k in ("nan", "inf", "spike"):
         s = ArmState.SLICES[SIGNAL_FIELDS[f.signal]]
         start, stop = (s.start, s.stop) if f.axis < 0 else (s.start + f.axis, s.start + f.axis + 1)

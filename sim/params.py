@@ -321,6 +321,8 @@ FAULT_KINDS = (
     "inf",  # ... reads +inf for `duration`
     "spike",  # ... gets `magnitude` added for `duration`
     "delay",  # state packages arrive `magnitude` seconds late for `duration`
+    "speed_slider",  # the teach pendant's speed slider moves to `magnitude` (0..1) at t
+    "push",  # a hand pushes the tool: `magnitude` N along flange axis `axis` (0..2), `duration`
 )
 
 FAULT_SIGNALS = ("force", "speed", "pose", "q", "qd")

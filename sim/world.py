@@ -16,6 +16,7 @@ One :meth:`World.advance` step of ``dt`` [s]:
    wrench on the tool at the TCP in the arm's base axes (UR's ``actual_TCP_force`` sign), the
    true outward normal at the contact point (base axes); a force above the plant's
    ``force_limit`` is a protective stop;
+   plus an injected push of a hand on the tool (:meth:`SimArm.push`);
 4. injected faults that are due (:mod:`ur_surface_sim.faults`);
 5. the F/T sensor (noise, bias, zero offset) and the reported state records;
 6. the per-step hooks, in the order they were added (e.g. one tick of the plate script's loop).
@@ -200,6 +201,8 @@ class World:
                     arm.wrench_true_base.fill(0.0)
                     arm.true_normal_base.fill(math.nan)
                     arm.in_contact = False
+                if arm.pushing:  # a hand on the tool (an injected push)
+                    arm.apply_push(t, not pairs)
             if t >= self._next_fault_t - 1e-12:
                 self.faults.step(t, self.arms, self.links)
                 self._next_fault_t = self.faults.next_time

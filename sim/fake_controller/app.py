@@ -95,7 +95,7 @@ def build(
         backend = WorldRobot(world, name)
         robot = FakeRobot(address, backend, log=log)
         if k == 0 and arm_options:
-            _apply_arm_options(robot, backend, arm_options)
+            _apply_arm_options(backend, arm_options)
         link = world.link(name)
         robot.connection_lost = lambda link=link: link.connection_lost
         robots.append(robot)
@@ -105,12 +105,12 @@ def build(
     return server
 
 
-def _apply_arm_options(robot: FakeRobot, backend: WorldRobot, options: dict) -> None:
+def _apply_arm_options(backend: WorldRobot, options: dict) -> None:
     payload = backend.payload
     mass = options.get("tool_mass", payload.real_mass)
     payload.set_real(mass, options.get("tool_cog", payload.real_cog_flange))
     slider = float(options.get("speed_slider", 1.0))
-    robot.store.update(speed_scaling=slider, target_speed_fraction=slider)
+    backend.set_speed_slider(slider)
     backend.ft_frozen = bool(options.get("ft_frozen", False))
 
 

@@ -49,6 +49,7 @@ class ArmSample:
     safety_status_bits: int = int(SafetyBit.NORMAL)  #: :class:`SafetyBit` flags
     #: the arm's view of the program (the world may stop it: faults, runtime errors)
     arm_runtime_state: int = int(RuntimeState.STOPPED)
+    speed_scaling: float = 1.0  #: the speed slider (0..1) the program's motions run at
 
 
 class RobotBackend(Protocol):

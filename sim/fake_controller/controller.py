@@ -79,8 +79,6 @@ class FakeRobot:
         self.program_start_delay = program_start_delay
         self.store: dict[str, object] = {n: _zero(t) for n, t in OUTPUT_TYPES.items()}
         self.store.update(
-            speed_scaling=1.0,
-            target_speed_fraction=1.0,
             joint_mode=(JOINT_MODE_RUNNING,) * 6,
             actual_main_voltage=48.0,
             actual_robot_voltage=48.0,
@@ -199,6 +197,11 @@ class FakeRobot:
             self._start_program(text)
         self._react_to_safety()
         self._check_watchdog()
+        if self.store.get("speed_slider_mask") == 1:  # an RTDE client moved the speed slider
+            self.store["speed_slider_mask"] = 0  # (ur_rtde's RTDEIOInterface.setSpeedSlider)
+            setter = getattr(self.backend, "set_speed_slider", None)
+            if setter is not None:
+                setter(float(self.store.get("speed_slider_fraction", 1.0)))
         if self.script is not None and self.program_running:
             self.script.cycle()
             if not self.script.running:
@@ -235,6 +238,7 @@ class FakeRobot:
         st["ft_raw_wrench"] = s.ft_raw_wrench.tolist()
         st["tcp_force_scalar"] = float(np.linalg.norm(s.tcp_force_base[:3]))
         st["robot_mode"] = s.robot_mode
+        st["speed_scaling"] = st["target_speed_fraction"] = s.speed_scaling
         payload = getattr(self.backend, "payload", None)
         if payload is not None:
             st["payload"] = payload.mass

@@ -114,7 +114,9 @@ def _fake_command(robot: FakeRobot, text: str) -> str:
     """Test hooks only the fake has (a real dashboard answers "could not understand"):
 
     - ``fake fault KIND[,key=value...]``: inject a fault now (the ``--fault`` syntax without
-      ``@T``), e.g. ``fake fault protective_stop``;
+      ``@T``), e.g. ``fake fault protective_stop``, ``fake fault speed_slider,magnitude=0.5``
+      (the speed slider to 50 %), ``fake fault push,magnitude=-20,axis=2,duration=5`` (a hand
+      pushes the tool tip towards the flange with 20 N for 5 s);
     - ``fake hand_move X Y Z RX RY RZ``: in teach mode, the tool is moved by hand to this pose
       (base frame, at the TCP).
     """

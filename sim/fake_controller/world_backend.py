@@ -53,7 +53,8 @@ class WorldRobot:
         if not self.arm.program_running:
             gen.stop()
             return
-        target = gen.step(dt if dt > 0.0 else 0.002)
+        # the generators run in the program's time, slowed by the speed slider
+        target = gen.step((dt if dt > 0.0 else 0.002) * self.arm.speed_scaling)
         if target is not None:
             self.arm.servo_l(target, LOOKAHEAD_TIME, GAIN)
 
@@ -92,6 +93,10 @@ class WorldRobot:
 
     def set_payload(self, mass: float, cog_flange: np.ndarray) -> None:
         self.payload.set_compensated(mass, cog_flange)
+
+    def set_speed_slider(self, fraction: float) -> None:
+        """The teach pendant's speed slider (0..1): every motion of the program slows down."""
+        self.arm.set_speed_slider(fraction)
 
     def teach_mode(self, on: bool) -> None:
         self.teaching = bool(on)
@@ -148,3 +153,4 @@ class WorldRobot:
         out.robot_mode = rep.robot_mode
         out.safety_status_bits = rep.safety_status_bits
         out.arm_runtime_state = rep.runtime_state
+        out.speed_scaling = arm.speed_scaling

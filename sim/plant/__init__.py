@@ -22,6 +22,11 @@ Motion model (per world step ``dt``, :meth:`SimArm.step_motion`):
    protective stop. ``actual_TCP_pose`` is FK(actual_q), ``actual_TCP_speed`` is J(q) qd: pose,
    speed, q and qd are consistent by construction.
 
+The speed slider (:meth:`SimArm.set_speed_slider`, RTDE ``speed_scaling``) scales the time of
+the program's motions as UR's time scaling does: moveL's profile runs at ``fraction`` of its
+speed, servoL's lag is ``T / fraction`` (an assumption: UR does not publish how its servo
+interpolation is scaled; what is documented is that every motion of the program slows down).
+
 Stops (servoStop, protective / safeguard / e-stop, watchdog) decelerate the joint motion so that
 the TCP slows at the given Cartesian deceleration, then hold.
 """

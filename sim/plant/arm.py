@@ -136,6 +136,9 @@ class SimArm(ArmMotion):
         self._mv_speed = 0.1
         self._mv_acc = 0.5
         self._stop_decel = plant.stop_deceleration
+        #: the teach pendant's speed slider (0..1): the program's motions run in time scaled
+        #: by it (RTDE ``speed_scaling`` / ``target_speed_fraction``)
+        self.speed_scaling = 1.0
 
     def _init_status(self) -> None:
         """Contact results, controller status (running, normal) and the watchdog (unarmed)."""
@@ -143,6 +146,9 @@ class SimArm(ArmMotion):
         self.wrench_true_base = np.zeros(6)  #: environment -> tool wrench at the TCP, base axes
         self.true_normal_base = np.full(3, np.nan)  #: outward normal at the contact, base axes
         self.in_contact = False
+        self.pushing = False  #: a hand pushes the tool (:meth:`push`)
+        self._push_flange = np.zeros(3)
+        self._push_until = 0.0
 
         # status
         self.robot_mode = int(RobotMode.RUNNING)
@@ -324,6 +330,36 @@ class SimArm(ArmMotion):
         """zeroFtSensor: later force readings are relative to the current one."""
         self.ft.zero()
         return True
+
+    def set_speed_slider(self, fraction: float) -> None:
+        """The speed slider at ``fraction`` (0..1, clipped): servoL, moveL and the controller's
+        other motions run slower by this factor from now on (stops do not: they are safety's).
+        """
+        value = min(max(float(fraction), 0.0), 1.0) if math.isfinite(fraction) else 1.0
+        if value != self.speed_scaling:
+            self.speed_scaling = value
+            self._phi_dt = 0.0  # the servo filter's time constant changed
+
+    def push(self, force_flange: np.ndarray, until: float) -> None:
+        """A hand pushes the tool tip with ``force_flange`` (3,) [N], flange axes, until world
+        time ``until`` [s]: it adds to the environment's wrench on the tool (what the F/T
+        sensor reads)."""
+        self._push_flange[:] = force_flange
+        self._push_until = float(until)
+        self.pushing = True
+
+    def apply_push(self, t: float, zero_first: bool) -> None:
+        """Add the push to :attr:`wrench_true_base` (at the TCP, base axes) at world time ``t``;
+        ``zero_first``: no contact step wrote the wrench this step (an arm without surfaces)."""
+        if zero_first:
+            self.wrench_true_base.fill(0.0)
+        if t >= self._push_until:
+            self.pushing = False
+            return
+        f = self.flange_base.rotation @ self._push_flange
+        r = np.asarray(self.tip_pos_base) - self.tcp_pose_base[:3]
+        self.wrench_true_base[:3] += f
+        self.wrench_true_base[3:] += np.cross(r, f)
 
     def set_watchdog(self, min_frequency: float) -> None:
         """Arm the watchdog: stop the program if not kicked within ``1/min_frequency`` [s].

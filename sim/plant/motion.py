@@ -117,20 +117,19 @@ class ArmMotion:
                 self.protective_stop("servoL target beyond a joint limit")
                 self._stop_step(dt)
             else:
-                if dt != self._phi_dt:  # dt, lookahead_time or gain changed
+                if dt != self._phi_dt:  # dt, lookahead_time, gain or the speed slider changed
                     params = self.params
-                    self._filter_matrix(
-                        dt,
-                        params.lookahead_factor * self.lookahead_time
-                        + params.gain_factor / self.gain,
-                    )
+                    T = (params.lookahead_factor * self.lookahead_time
+                         + params.gain_factor / self.gain)
+                    scale = self.speed_scaling  # the trajectory's time runs slower: T / scale
+                    self._filter_matrix(dt, T / scale if scale > 0.0 else math.inf)
                     self._phi_dt = dt
                 tmp = self._tmp46
                 np.dot(self._phi, self._q_in, out=tmp)
                 self._q_out[:] = tmp
         elif motion is _MOVE:
             self._q_prev[:] = self.q
-            self._move_step(dt)
+            self._move_step(dt * self.speed_scaling)  # the profile in the program's time
             self._rate_from_prev(dt)
         else:
             self._stop_step(dt)
@@ -150,7 +149,9 @@ class ArmMotion:
         self.q1[:] = self.q
 
     def _move_step(self, dt: float) -> None:
-        # trapezoidal profile on the path parameter s in [0, len]
+        # trapezoidal profile on the path parameter s in [0, len]; dt: program time (scaled)
+        if dt <= 0.0:  # the speed slider at 0: the program's time stands still
+            return
         rem = self._mv_len - self._mv_s
         v_brake = math.sqrt(max(2.0 * self._mv_acc * rem, 0.0))
         v = min(self._mv_v + self._mv_acc * dt, self._mv_speed, v_brake)
@@ -211,4 +212,4 @@ class ArmMotion:
         v[_I_SBITS] = self.safety_status_bits
         v[_I_RUN] = self.runtime_state
         v[_I_RBITS] = self.robot_status_bits
-        v[_I_SPEED_SCALING] = 1.0
+        v[_I_SPEED_SCALING] = self.speed_scaling
