@@ -42,7 +42,8 @@ estimator:                    # surface-normal estimator (Sec. III); --estimator
     gamma: 10.0               # [1/s] error decays at about gamma/2
     v_min: 0.005              # [m/s] below this contact speed the update fades out
   fusion:                     # force-velocity fusion (ur_surface.estimators.fusion), not in paper
-    gamma: 10.0               # [1/s] rate where the force dominates
+    gamma: 20.0               # [1/s] rate where the force dominates
+    curvature_gain: 3.0       # [1/s^2] curvature learning (the normal turns with the slip)
     friction: 0.06            # [-] the simulated plate's 0.05 known to within 20 % (identify)
     tool_mass: 0.9            # [kg] the payload as configured (sim.ft: 1.0 kg actual, 0.1 off)
 

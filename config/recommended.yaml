@@ -37,7 +37,8 @@ estimator:                    # surface-normal estimator (Sec. III); --estimator
     gamma: 10.0               # [1/s] error decays at about gamma/2
     v_min: 0.005              # [m/s] below this contact speed the update fades out
   fusion:                     # force-velocity fusion (ur_surface.estimators.fusion; docs/fusion.md)
-    gamma: 10.0               # [1/s] rate (0.1 s); 20-40 for fast paths on tight curves
+    gamma: 20.0               # [1/s] rate (0.05 s)
+    curvature_gain: 3.0       # [1/s^2] curvature learning: no lag on curved parts (0: off)
     friction: 0.06            # [-] tool on surface: measure it (ur-surface identify); an error
                               #     d tilts the estimate along the slip by about atan(d)
     friction_rate: 0.0        # [1/s] online friction learning: only for parts that do not move

@@ -93,7 +93,9 @@ def test_standstill_converges_within_one_second_from_ten_degrees():
     errors = run(est, vs, fs, truth=N_TRUE)
     assert errors[0] > math.radians(9.0)
     assert np.all(errors[499:] < ONE_DEG), math.degrees(errors[499])  # within 1 s
-    assert errors[-1] < math.radians(0.3)
+    # what remains is the F/T noise filtered at gamma: (0.3 N / 10 N) sqrt(gamma dt / 2) per
+    # tangent axis, 0.24 deg at gamma 20
+    assert np.mean(errors[-250:]) < math.radians(0.3)
     assert est.excitation == pytest.approx(F_N, rel=0.1)
 
 
@@ -149,6 +151,57 @@ def test_curved_path_plane_is_not_mistaken_for_the_normal():
     rgdn = make_estimator("rgd-n", N_TRUE)
     errs_v = [sphere_distance(rgdn.update(v, DT), n) for v, n in zip(vs, normals, strict=True)]
     assert np.min(errs_v) > math.radians(9.0)
+
+
+def sphere_circle(R, r, freq, duration):
+    """(normals, velocities) of a circle of radius ``r`` on a sphere of radius ``R``."""
+    w = 2 * math.pi * freq
+    t = np.arange(1, int(duration / DT)) * DT
+    ring = np.sqrt(R * R - r * r) * N_TRUE[None, :] + r * (
+        np.cos(w * t)[:, None] * T1 + np.sin(w * t)[:, None] * T2)
+    vs = r * w * (-np.sin(w * t)[:, None] * T1 + np.cos(w * t)[:, None] * T2)
+    return ring / R, vs
+
+
+def test_learned_curvature_removes_the_lag_on_a_fast_path_on_a_sphere():
+    # 157 mm/s on R 0.3 m: the normal turns at V / R = 0.52 rad/s; following it by the force
+    # alone lags by V / (R gamma) = 1.5 deg at gamma 20; the learned shape operator predicts it
+    normals, vs = sphere_circle(0.3, 0.05, 0.5, 20.0)
+    fs = contact_forces(normals, vs, noise=0.3)
+    plain = run(fusion(n0=normals[0], curvature_gain=0.0), vs, fs, truth=normals)
+    est = fusion(n0=normals[0])
+    learned = run(est, vs, fs, truth=normals)
+    assert np.mean(plain[-2500:]) > math.radians(1.2)
+    assert np.mean(learned[-2500:]) < math.radians(0.5)
+    # the curvature it learned: about I / R in the tangent plane (1 / 0.3 m = 3.3 1/m)
+    w = np.array(est._w)
+    W = np.array([[w[0], w[1], w[2]], [w[1], w[3], w[4]], [w[2], w[4], w[5]]])
+    for axis in (T1, T2):
+        assert axis @ W @ axis == pytest.approx(1.0 / 0.3, rel=0.35)
+
+
+def test_curvature_learning_off_and_on_a_flat_part_learns_nothing():
+    vs = circle_velocities(10.0, freq=0.5)
+    fs = contact_forces(N_TRUE, vs, noise=0.3)
+    est = fusion(n0=N_TRUE)
+    errors = run(est, vs, fs, truth=N_TRUE)
+    assert np.max(np.abs(est._w)) < 0.3  # [1/m]: a radius above 3 m
+    assert np.mean(errors[-2500:]) < math.radians(0.5)
+    with pytest.raises(ValueError, match="curvature_gain"):
+        fusion(curvature_gain=-1.0)
+
+
+def test_turn_rate_state_follows_a_rotating_part_with_less_lag():
+    # a static contact point on a part turning at 0.2 rad/s: gamma alone lags by 0.2 / gamma
+    t = np.arange(1, 2500) * DT  # 5 s, 1 rad: within the guess's hemisphere
+    normals = np.cos(0.2 * t)[:, None] * N_TRUE + np.sin(0.2 * t)[:, None] * T1
+    vs = np.zeros((len(t), 3))
+    fs = contact_forces(normals, vs)
+    plain = run(fusion(n0=normals[0], gamma=10.0), vs, fs, truth=normals)
+    rate = run(fusion(n0=normals[0], gamma=10.0, rate_gain=25.0, rate_memory=100.0), vs, fs,
+               truth=normals)
+    assert np.mean(plain[-500:]) == pytest.approx(0.02, rel=0.1)  # 0.2 / 10 rad
+    assert np.mean(rate[-500:]) < 0.1 * np.mean(plain[-500:])
 
 
 def test_moving_surface_tracked_from_the_force():

@@ -63,9 +63,10 @@ def test_standstill_on_a_plane_tilted_10_deg_aligns_before_the_path_starts(tmp_p
     within_1s = t <= t[0] + 1.0
     assert np.min(err[within_1s]) < 1.0  # within 1 deg within 1 s of contact
     # and it stays there: what remains is the payload error's leak (0.1 kg x g x sin 10 deg =
-    # 0.17 N, about 1 deg at 10 N) while the settling force rings between 6 and 15 N
+    # 0.17 N once the tool has turned: 1 deg at 10 N, 1.6 deg at 6 N) while the settling force
+    # rings between 6 and 15 N; without the force errors, the F/T noise
     first = np.argmax(err < 1.0)
-    assert np.all(err[first:] < 1.5), np.max(err[first:])
+    assert np.all(err[first:] < (2.0 if errors == "realistic" else 1.0)), np.max(err[first:])
     # no sliding meanwhile, and the tool itself is aligned when the path starts
     speed = np.linalg.norm(np.column_stack([settle[f"tcp_speed_base_{i}"] for i in range(2)]),
                            axis=1)
@@ -85,3 +86,11 @@ def test_static_sphere_at_the_papers_speed(tmp_path):
     code, message, ticks = run(tmp_path, "fusion", SPHERE, duration=30.0)
     assert code == 0, message
     assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0
+
+
+def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
+    # R 0.3 m, the 50 mm circle at 0.5 Hz (157 mm/s): the normal turns at V / R = 0.52 rad/s;
+    # the learned curvature predicts that turn (without it fusion lags by about 3 deg)
+    code, message, ticks = run(tmp_path, "fusion", SPHERE, scenario="fast", duration=10.0)
+    assert code == 0, message
+    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.5

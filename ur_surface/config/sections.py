@@ -147,7 +147,7 @@ class RGDNParams:
 class FusionParams:
     """Force-velocity fusion (not in the paper; ``ur_surface.estimators.fusion``)."""
 
-    gamma: float = spec(10.0, "1/s", "rate: the error decays at gamma where the force dominates",
+    gamma: float = spec(20.0, "1/s", "rate: the error decays at gamma where the force dominates",
                         gt=0.0)
     friction: float = spec(0.05, "-", "Coulomb friction coefficient of tool on surface "
                            "(measure it: ur-surface identify)", min=0.0, max=2.0)
@@ -167,6 +167,16 @@ class FusionParams:
                                     "disagreement monitor", gt=0.0)
     distrust: float = spec(10.0, "-", "how strongly a disagreement lowers the force's weight",
                            gt=0.0)
+    rate_gain: float = spec(0.0, "1/s^2", "integral gain of the normal's turn rate (a "
+                            "rotating part; 0: off)", min=0.0)
+    rate_memory: float = spec(2.0, "s", "the learned turn rate is forgotten over this time",
+                              gt=0.0)
+    curvature_gain: float = spec(3.0, "1/s^2", "learning gain of the surface's curvature (the "
+                                 "normal turns with the slip; 0: off)", min=0.0)
+    curvature_speed: float = spec(0.02, "m/s", "curvature is learned at a reduced rate below "
+                                  "this slip speed", gt=0.0)
+    curvature_memory: float = spec(10.0, "s", "the learned curvature is forgotten over this "
+                                   "time", gt=0.0)
 
 
 #: estimator name (``make_estimator``) -> field of :class:`EstimatorConfig` holding its table

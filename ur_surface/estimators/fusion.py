@@ -14,7 +14,7 @@ from ur_surface.estimators.base import Estimator
 __all__ = ["Fusion"]
 
 #: parameters that may be zero (friction-free contact, friction learning off)
-_MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass")
+_MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass", "rate_gain", "curvature_gain")
 _D_MAX_SQ = 0.5 ** 2  #: [rad^2] beyond this disagreement the tool is not sliding (see d)
 _ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inertia compensation)
 _MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
@@ -70,7 +70,35 @@ class Fusion(Estimator):
     The update, one explicit Euler step in the tangent space mapped by the exponential map (as
     the other estimators; :class:`Estimator` clamps and renormalises):
 
-    ``n <- Exp_n(dt gamma c (w_f e_f + w_v e_v) / (w_f + w_v))``.
+    ``n <- Exp_n(dt (c i + rho))``, with the innovation
+    ``i = gamma (w_f e_f + w_v e_v) / (w_f + w_v)`` [rad/s] and the predicted turn rate ``rho``.
+
+    Propagation (the normal turns while the tool slides on a curved part, or the part rotates):
+    on a static surface the normal changes along the slid path as ``dn = W dx`` (``W``, the
+    surface's shape operator (Weingarten map), symmetric, acting in the tangent plane [1/m]:
+    ``I / R`` on a sphere of radius ``R``, ``a a^T / R`` on a cylinder with ``a`` across its
+    axis). The prediction is ``rho = r + P_n W v_t`` with two learned states:
+
+    - ``W`` (a symmetric 3x3 in base axes), by normalised LMS on the innovation's correlation
+      with the slip: ``W <- (1 - dt / curvature_memory) W + dt curvature_gain c sym(i v_t^T) /
+      (|v_t|^2 + curvature_speed^2)``: an innovation that keeps pointing along (or across)
+      the slip means the normal turns with the slip; in steady state ``i -> 0`` and the
+      estimate no longer lags (without it, it lags by ``|v| / (R gamma)`` rad: 3 deg at
+      0.16 m/s on R 0.3 m). Rate: the curvature is learned with a time constant of about
+      ``gamma / curvature_gain`` [s] while sliding faster than ``curvature_speed``;
+    - ``r`` (a tangent vector, [rad/s]), the normal's own turn rate (a rotating part), by
+      integrating the innovation, ``r <- (1 - dt / rate_memory) r + dt rate_gain c i``
+      (a second-order tracking loop, ``s^2 + gamma s + rate_gain``: critically damped at
+      ``rate_gain = gamma^2 / 4``; it overshoots a step by about 15 %), then projected on the
+      new tangent plane.
+
+    Both are off at 0 (``curvature_gain``, ``rate_gain``); both are held with the estimate
+    below ``force_min``. Failure modes: a force error that changes with the slip direction
+    (a ringing force loop, an uncompensated inertial force along the circle) is partly learned
+    as a curvature on a flat part (bounded by the forgetting ``curvature_memory``); a moving
+    flat part is also partly learned as a curvature, which predicts its turn as long as the
+    motion and the path keep their phase. The rate state trades a smaller lag for more noise
+    (the loop's bandwidth grows).
 
     Friction (``friction`` = ``mu``, the coefficient the ``identify`` command measures): fixed
     unless ``friction_rate`` > 0, then learned by LMS on the friction ratio along the measured
@@ -82,19 +110,21 @@ class Fusion(Estimator):
     and keep ``friction_rate`` 0. Nor is it observable at standstill (``g`` -> 0) or, with
     anisotropic friction, beyond the coefficient along the current slip.
 
-    Parameters (defaults): ``gamma`` = 10 [1/s] rate; ``friction`` = 0.05 [-];
+    Parameters (defaults): ``gamma`` = 20 [1/s] rate; ``friction`` = 0.05 [-];
     ``friction_rate`` = 0 [1/s] (off); ``force_min`` = 1 [N]; ``force_band`` = 3 [N];
     ``force_noise`` = 0.3 [N]; ``surface_speed`` = 0.01 [m/s]; ``slip_speed`` = 0.002 [m/s];
     ``disagreement_time`` = 2 [s]; ``distrust`` = 10 [-] (how strongly a disagreement excess
-    ``D`` lowers the force's weight: a bias seen along the slip is only half of it on average).
+    ``D`` lowers the force's weight: a bias seen along the slip is only half of it on average);
+    ``curvature_gain`` = 3 [1/s^2]; ``curvature_speed`` = 0.02 [m/s]; ``curvature_memory``
+    = 10 [s]; ``rate_gain`` = 0 [1/s^2] (off); ``rate_memory`` = 2 [s].
 
     Rate: where the force dominates (at standstill, or sliding slower than ``surface_speed``
     times ``f_n / force_noise``) the error decays at ``gamma`` [1/s] in every tangent direction
-    (a time constant of 0.1 s with the default); ``gamma dt < 2`` for stability (1 rad/s ...
+    (a time constant of 0.05 s with the default); ``gamma dt < 2`` for stability (1 rad/s ...
     250 1/s at 500 Hz; the base class's ``MAX_STEP`` also bounds each step). A normal that turns
-    at ``Omega`` [rad/s] is followed with a lag of about ``Omega / gamma`` [rad]: on a curved
-    part the normal turns at ``V / R`` (path speed over radius), so fast paths on tight curves
-    need a larger ``gamma`` (40 for 0.16 m/s on R 0.3 m). Velocity noise is amplified by
+    at ``Omega`` [rad/s] is followed with a lag of about ``Omega / gamma`` [rad] without the
+    propagation: on a curved part the normal turns at ``V / R`` (path speed over radius); the
+    learned curvature removes that lag once learned. Velocity noise is amplified by
     ``gamma``; F/T noise enters as ``force_noise / f_n`` rad filtered at ``gamma``.
 
     Excitation: the normal force ``f_n`` [N] of the last accepted sample, 0 when held.
@@ -107,15 +137,17 @@ class Fusion(Estimator):
     the slip by ``atan(mu - mu_true)``. A NaN or huge force or velocity is refused (estimate,
     friction and disagreement unchanged); a missing force (``force_base=None``) is refused too.
 
-    Memory: the friction estimate, ``D`` and the acceleration filter; none moves the estimate
-    by itself (:meth:`memory_bound` is 0). Runs at standstill (``runs_at_standstill``).
+    Memory: the friction estimate, ``D``, the acceleration filter, the curvature ``W`` and the
+    turn rate ``r``. Without contact the estimate is held; at standstill in contact the turn
+    rate moves it beyond what the force does by at most ``|r| rate_memory``
+    (:meth:`memory_bound`). Runs at standstill (``runs_at_standstill``).
     """
 
     name: ClassVar[str] = "fusion"
     uses_force: ClassVar[bool] = True
     runs_at_standstill: ClassVar[bool] = True
     DEFAULTS: ClassVar[dict[str, float]] = {
-        "gamma": 10.0,
+        "gamma": 20.0,
         "friction": 0.05,
         "friction_rate": 0.0,
         "force_min": 1.0,
@@ -126,6 +158,11 @@ class Fusion(Estimator):
         "disagreement_time": 2.0,
         "distrust": 10.0,
         "tool_mass": 0.0,
+        "rate_gain": 0.0,
+        "rate_memory": 2.0,
+        "curvature_gain": 3.0,
+        "curvature_speed": 0.02,
+        "curvature_memory": 10.0,
     }
 
     def __init__(self, initial_normal, **params: float) -> None:
@@ -143,6 +180,11 @@ class Fusion(Estimator):
         self._inv_tau = 1.0 / p["disagreement_time"]
         self._distrust = p["distrust"]
         self._mass = p["tool_mass"]
+        self._kr = p["rate_gain"]
+        self._inv_tr = 1.0 / p["rate_memory"]
+        self._kw = p["curvature_gain"]
+        self._vw_sq = p["curvature_speed"] ** 2
+        self._inv_tw = 1.0 / p["curvature_memory"]
         self._reset_state()
 
     @classmethod
@@ -160,6 +202,9 @@ class Fusion(Estimator):
         self._weight_f = 1.0
         self._v_prev = None
         self._ax = self._ay = self._az = 0.0
+        self._rx = self._ry = self._rz = 0.0  # turn rate of the normal [rad/s], tangent
+        # shape operator W (symmetric, base axes) [1/m]: w00 w01 w02 w11 w12 w22
+        self._w = (0.0,) * 6
 
     def _advance(self, vx, vy, vz, speed_sq, dt):  # never called: uses_force routes around it
         return 0.0, 0.0, 0.0
@@ -209,13 +254,43 @@ class Fusion(Estimator):
         self._weight_f = w_f / wsum
         if self._rate > 0.0 and speed_sq > 0.0:
             self._learn_friction(vx, vy, vz, speed_sq, fx, fy, fz, fn, c, dt)
-        g = dt * self._gamma * c / wsum
+        g = self._gamma / wsum
         kv *= w_v
-        return (
-            g * (w_f * ex + kv * tx),
-            g * (w_f * ey + kv * ty),
-            g * (w_f * ez + kv * tz),
-        )
+        # the innovation: the fused angle error [rad]
+        ix, iy, iz = g * (w_f * ex + kv * tx), g * (w_f * ey + kv * ty), g * (w_f * ez + kv * tz)
+        if self._kr or self._kw:
+            px, py, pz = self._propagate(ix, iy, iz, tx, ty, tz, vt_sq, c, dt)
+            return dt * (c * ix + px), dt * (c * iy + py), dt * (c * iz + pz)
+        g = dt * c
+        return g * ix, g * iy, g * iz
+
+    def _propagate(self, ix, iy, iz, tx, ty, tz, vt_sq, c, dt):
+        """Predicted turn rate of the normal (tangent, [rad/s]): ``r + P_n W v_t``; adapt both."""
+        nx, ny, nz = self._nx, self._ny, self._nz
+        w0, w1, w2, w3, w4, w5 = self._w
+        qx = w0 * tx + w1 * ty + w2 * tz  # W v_t, then into the tangent plane
+        qy = w1 * tx + w3 * ty + w4 * tz
+        qz = w2 * tx + w4 * ty + w5 * tz
+        s = qx * nx + qy * ny + qz * nz
+        px, py, pz = qx - s * nx, qy - s * ny, qz - s * nz
+        if self._kr:  # r integrates the innovation (a type-2 loop), stays tangent
+            rx, ry, rz = self._rx, self._ry, self._rz
+            px, py, pz = px + rx, py + ry, pz + rz
+            a = dt * self._kr * c
+            b = 1.0 - dt * self._inv_tr
+            rx, ry, rz = b * rx + a * ix, b * ry + a * iy, b * rz + a * iz
+            s = rx * nx + ry * ny + rz * nz
+            self._rx, self._ry, self._rz = rx - s * nx, ry - s * ny, rz - s * nz
+        if self._kw:  # W learns the innovation's correlation with the slip
+            k = dt * self._kw * c / (vt_sq + self._vw_sq)
+            h = 0.5 * k
+            b = 1.0 - dt * self._inv_tw
+            self._w = (
+                b * w0 + k * ix * tx, b * w1 + h * (ix * ty + iy * tx),
+                b * w2 + h * (ix * tz + iz * tx), b * w3 + k * iy * ty,
+                b * w4 + h * (iy * tz + iz * ty), b * w5 + k * iz * tz,
+            )
+        return px, py, pz
 
     def _accelerate(self, vx, vy, vz, dt) -> None:
         """Low-passed finite-difference acceleration of the contact point [m/s^2]."""
@@ -238,6 +313,14 @@ class Fusion(Estimator):
 
     def _excitation(self) -> float:
         return self._fn
+
+    def memory_bound(self, dt: float) -> float:
+        """How far the learned turn rate can still move the estimate, ``|r| rate_memory`` [rad].
+
+        At standstill in contact (the curvature needs a slip); ``dt`` [s] the sample spacing.
+        """
+        r = math.sqrt(self._rx * self._rx + self._ry * self._ry + self._rz * self._rz)
+        return r * dt / (1.0 - (1.0 - dt * self._inv_tr)) if r else 0.0
 
     @property
     def friction(self) -> float:
