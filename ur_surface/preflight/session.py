@@ -51,7 +51,8 @@ def run_check(config, snapshot: RobotSnapshot, *, extra: list[Finding] = (),
         if snapshot.version == "mock":
             findings.append(Finding("press test", WARN, "not possible on the mock"))
         else:
-            findings.append(press_test_on_robot(config, snapshot))
+            # judged in the tool frame run will use: the config's TCP on the arm's joints
+            findings.append(press_test_on_robot(config, kin.tcp_pose(snapshot.q)))
     return findings
 
 
@@ -59,9 +60,10 @@ def press_finding(rest: np.ndarray, pushed: np.ndarray, tcp_pose_base: np.ndarra
                   force_sign: int) -> Finding:
     """Judge a push on the tool tip towards the flange (along -z of the tool).
 
-    ``rest`` / ``pushed``: force readings (N, 6) [N], base axes, before and during the push.
-    With ``robot.force_sign`` +1 the reading is the force on the tool (UR's convention): the
-    push shows as a force along the tool's -z.
+    ``rest`` / ``pushed``: force readings (N, 6) [N], base axes, before and during the push;
+    ``tcp_pose_base`` (6,): the tool frame the push is judged in (the config's TCP, where
+    ``run`` reads the force). With ``robot.force_sign`` +1 the reading is the force on the
+    tool (UR's convention): the push shows as a force along the tool's -z.
     """
     base = rest[:, :3].mean(axis=0)
     delta = pushed[:, :3] - base
@@ -86,8 +88,10 @@ def press_finding(rest: np.ndarray, pushed: np.ndarray, tcp_pose_base: np.ndarra
     return Finding("press test", PASS, f"{text}: sign and frame as configured")
 
 
-def press_test_on_robot(config, snapshot: RobotSnapshot, seconds: float = 4.0) -> Finding:
-    """Ask the user to push the tool, read the force (read-only), judge it."""
+def press_test_on_robot(config, tcp_pose_base: np.ndarray, seconds: float = 4.0) -> Finding:
+    """Ask the user to push the tool, read the force (read-only), judge it in the tool frame
+    ``tcp_pose_base`` (6,) [m, rad], base frame.
+    """
     from ur_surface.preflight import probe
 
     print("ur-surface check: press test: hands off the tool ...", file=sys.stderr, flush=True)
@@ -96,5 +100,4 @@ def press_test_on_robot(config, snapshot: RobotSnapshot, seconds: float = 4.0) -
           f"tool's z axis) with 10-30 N for {seconds:g} s", file=sys.stderr, flush=True)
     time.sleep(0.5)
     pushed = probe.probe_robot(config.robot.ip, float(config.robot.frequency), seconds)
-    return press_finding(rest.forces, pushed.forces, snapshot.tcp_pose_base,
-                         int(config.robot.force_sign))
+    return press_finding(rest.forces, pushed.forces, tcp_pose_base, int(config.robot.force_sign))
