@@ -18,7 +18,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ur_surface"
 SIMULATOR = {"sim", "ur_surface_sim"}
 #: the top-level folders of ur_surface/ whose modules may import the simulator
 SIM_USERS = ("commands",)
-PURE = ("geometry.py", "admittance.py", "controller.py", "estimators")
+PURE = ("geometry", "admittance", "controller.py", "estimators")
 #: modules the pure maths must not import (prefix match on the dotted name)
 FORBIDDEN_IN_PURE = (
     "ur_surface.drivers", "ur_surface.log", "ur_surface.loop", "ur_surface.config.loader",

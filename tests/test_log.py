@@ -105,7 +105,7 @@ def test_write_and_close_gives_an_npz_numpy_reads(tmp_path: Path) -> None:
 def test_close_converts_the_journal_in_chunks(tmp_path: Path, monkeypatch, chunk: int) -> None:
     # closing converts CONVERT_CHUNK_ROWS rows at a time (bounded memory on long runs): row
     # order and values must not depend on where the chunks end
-    import ur_surface.log as log_module
+    import ur_surface.log.journal as log_module  # where the converter reads it
 
     monkeypatch.setattr(log_module, "CONVERT_CHUNK_ROWS", chunk)
     w = LogWriter(tmp_path / "r", COLUMNS, ring_rows=4096).start()

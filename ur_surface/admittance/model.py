@@ -1,73 +1,4 @@
-"""Position and quaternion-orientation admittance: eq. 16 and the paper's ref. [21].
-
-Sign convention (the one place it is stated; ``docs/design.md`` agrees):
-
-- The controller takes ``wrench_ext_base`` (6,) [N, Nm]: the wrench the **environment exerts on
-  the tool**, in base axes, at the TCP. UR's ``actual_TCP_force`` is that wrench
-  (payload-compensated, zeroed by ``zeroFtSensor``); ``config robot.force_sign`` (+1 default)
-  maps a driver's ``tcp_force_base`` to it. Pressing the tool down onto a table therefore reads
-  ``wrench_ext_base[2] > 0`` (the table pushes the tool up).
-- ``n_hat`` is the outward surface normal; the tool presses into the surface along ``-n_hat``,
-  and the desired force the tool applies is ``f_d = -f_desired * n_hat`` [N].
-- Eq. 16's force error is ``f_e = f_d - f_c`` with ``f_c = -wrench_ext[:3]`` (the force the
-  tool applies), i.e. ``f_e = f_d + wrench_ext[:3]``; the torque error is
-  ``mu_e = mu_d + wrench_ext[3:]`` with ``mu_d = 0`` (:func:`wrench_error` builds both).
-  In steady contact ``wrench_ext[:3] = f_desired * n_hat`` and ``f_e = 0``; a positive ``f_e``
-  moves the compliant frame along ``f_e`` (the robot yields to the environment).
-
-State (all base frame): the position offset ``x_e = x_c - x_d`` (3,) [m] and its rate
-``xd_e`` [m/s]; the orientation offset ``R_e = R_c R_d^T`` held as a unit quaternion
-``q_e = (eps, eta)`` (scalar-last) and its angular velocity ``omega_e`` [rad/s]
-(``dR_e/dt = S(omega_e) R_e``). The compliant pose is ``x_c = x_d + x_e``, ``R_c = R_e R_d``.
-
-Dynamics:
-
-- position, eq. 16: ``Mp xdd_e + Dp xd_e + Kp x_e = f_e``;
-- orientation (Caccavale, Natale, Siciliano, Villani, "Six-DOF impedance control based on
-  angle/axis representations", IEEE T-RA 1999, the quaternion-based rotational impedance):
-  ``Mo omegad_e + Do omega_e + 2 E(eta, eps)^T Ko eps = mu_e``, ``E = eta I - S(eps)``,
-  ``eps_dot = 1/2 E omega_e``, ``eta_dot = -1/2 eps^T omega_e``. For a symmetric ``Ko`` the
-  elastic torque is the gradient of ``V = 2 eps^T Ko eps`` (``= k (1 - cos angle)`` for
-  ``Ko = k I``), so the orientation admittance is passive like the position one. Here the
-  offset and all gains are in base axes (the gains are aligned to ``n_hat`` in the base frame by
-  Algorithm 2); Caccavale's form in the desired frame is the same with ``eps^d = R_d^T eps``,
-  ``mu^d = R_d^T mu``, ``K^d = R_d^T K R_d``.
-
-``Mp, Dp, Mo, Do`` are positive definite and ``Kp, Ko`` positive semidefinite (3, 3) matrices,
-full, and may change every tick (they are re-aligned to the normal each tick).
-:meth:`Admittance.step_aligned` takes the same gains in Algorithm 2's form instead (the normal
-and the free/contact values; about a third cheaper, and no matrices to align).
-
-Integrator (one :meth:`Admittance.step` per tick, step ``h = dt``, wrench held constant over
-the step): the trapezoidal rule (Newmark average acceleration; Tustin), second order and
-A-stable, so the stiff damping poles of Table II (``d/m`` = 200/s position, 600/s orientation)
-are stable at any rate:
-
-- position: ``(M + h/2 D + h^2/4 K) v1 = (M - h/2 D - h^2/4 K) v0 + h (f_e - K x0)``,
-  ``x1 = x0 + h/2 (v0 + v1)`` (exact trapezoidal rule for the linear eq. 16);
-- orientation: the same with ``K x0`` replaced by the elastic torque ``2 E^T Ko eps`` at the
-  start of the step (linearly implicit: the stiffness is linearised at small angles, where it is
-  ``Ko theta``), then ``q1 = Exp(h/2 (omega0 + omega1)) * q0`` on the unit quaternions
-  (left-multiplied, renormalised). Accuracy: second order (the trapezoidal rule) at small
-  offsets, where the elastic torque is linear; first order in ``h`` at large offsets, where
-  ``Ko`` stands in for the torque's true Jacobian (``tests/test_admittance.py``: 6.7e-3 rad
-  worst error over a 64 deg transient with coupled gains at 500 Hz); rest points are exact.
-
-A fast mode with pole ``p`` is mapped to ``(1 - h p/2)/(1 + h p/2)``: below ``h p = 2`` it decays
-monotonically (Table II at 500 Hz: 0.4 and 1.2); above (e.g. the orientation at 125 Hz) it
-decays with alternating sign, still stable. Quaternion sign continuity: ``q_e`` is never
-re-derived from a matrix; it moves by small left-multiplied increments (scalar part ``> 0``), so
-it changes continuously and never flips hemisphere between ticks (the elastic torque is in any
-case the same for ``q`` and ``-q``).
-
-A step with a non-finite input, a bad ``dt`` or a singular ``M + h/2 D + h^2/4 K`` is refused: it
-returns a status, the state is left exactly as it was, and the loop must treat it as a fault.
-
-Per tick: the step works on Python floats (faster than numpy on 3x3 matrices) and allocates no
-arrays; the state is held as tuples of floats. :meth:`Admittance.step_aligned_floats` and
-:meth:`Admittance.compliant_pose_floats` are the float-only path of the servo loop; the array
-properties (``x_e`` ... ``R_e``) are read-only copies built when read.
-"""
+"""The admittance state, its step (eq. 16 and ref. [21]) and the compliant pose."""
 
 from __future__ import annotations
 
@@ -76,9 +7,10 @@ import math
 
 import numpy as np
 
+from ur_surface.admittance.rates import _aligned_rate, _implicit_rate, _torque_input
 from ur_surface.geometry import matrix_from_quat_xyzw, quat_wxyz_multiply, quat_xyzw_from_matrix
 
-__all__ = ["Admittance", "AdmittanceStatus", "wrench_error"]
+__all__ = ["Admittance", "AdmittanceStatus"]
 
 
 class AdmittanceStatus(enum.IntEnum):
@@ -96,97 +28,6 @@ class AdmittanceStatus(enum.IntEnum):
         return self >= AdmittanceStatus.NON_FINITE
 
 
-def wrench_error(
-    wrench_ext_base: np.ndarray, f_d_base: np.ndarray, out: np.ndarray | None = None
-) -> np.ndarray:
-    """The admittance input ``[f_e; mu_e]`` (6,): ``f_e = f_d + wrench_ext[:3]``, ``mu_e =
-    wrench_ext[3:]`` (desired torque zero). See the module docstring for the signs.
-
-    Parameters
-    ----------
-    wrench_ext_base : array-like, shape (6,)
-        Wrench the environment exerts on the tool [N, Nm], base axes, at the TCP.
-    f_d_base : array-like, shape (3,)
-        Desired force the tool applies [N], base frame (``-f_desired * n_hat``).
-    out : ndarray, shape (6,), optional
-    """
-    out = np.empty(6) if out is None else out
-    np.add(f_d_base, wrench_ext_base[:3], out=out[:3])
-    out[3:] = wrench_ext_base[3:]
-    return out
-
-
-def _implicit_rate(M, D, K, v0x, v0y, v0z, g0, g1, g2, h):
-    """One trapezoidal velocity update on nested-list (3, 3) matrices, unrolled:
-    ``(M + h/2 D + h^2/4 K) v1 = (M - h/2 D - h^2/4 K) v0 + h g`` with ``g = f - K x0`` (or
-    ``mu - tau_el``), solved by cofactors. Returns ``(v1x, v1y, v1z, det)``; ``det`` is the
-    determinant of the left-hand matrix (the caller refuses the step when it is 0 or not
-    finite, and then ignores ``v1``). Unpacking raises ``ValueError``/``TypeError`` for a
-    matrix that is not 3 x 3.
-    """
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = M
-    (d00, d01, d02), (d10, d11, d12), (d20, d21, d22) = D
-    (k00, k01, k02), (k10, k11, k12), (k20, k21, k22) = K
-    a = 0.5 * h
-    c = 0.25 * h * h
-    p00, p01, p02 = a * d00 + c * k00, a * d01 + c * k01, a * d02 + c * k02
-    p10, p11, p12 = a * d10 + c * k10, a * d11 + c * k11, a * d12 + c * k12
-    p20, p21, p22 = a * d20 + c * k20, a * d21 + c * k21, a * d22 + c * k22
-    b0 = (m00 - p00) * v0x + (m01 - p01) * v0y + (m02 - p02) * v0z + h * g0
-    b1 = (m10 - p10) * v0x + (m11 - p11) * v0y + (m12 - p12) * v0z + h * g1
-    b2 = (m20 - p20) * v0x + (m21 - p21) * v0y + (m22 - p22) * v0z + h * g2
-    s00, s01, s02 = m00 + p00, m01 + p01, m02 + p02
-    s10, s11, s12 = m10 + p10, m11 + p11, m12 + p12
-    s20, s21, s22 = m20 + p20, m21 + p21, m22 + p22
-    c00 = s11 * s22 - s12 * s21
-    c01 = s12 * s20 - s10 * s22
-    c02 = s10 * s21 - s11 * s20
-    det = s00 * c00 + s01 * c01 + s02 * c02
-    if not (abs(det) > 1e-300 and det - det == 0.0):
-        return 0.0, 0.0, 0.0, det
-    inv = 1.0 / det
-    c10 = s02 * s21 - s01 * s22
-    c11 = s00 * s22 - s02 * s20
-    c12 = s01 * s20 - s00 * s21
-    c20 = s01 * s12 - s02 * s11
-    c21 = s02 * s10 - s00 * s12
-    c22 = s00 * s11 - s01 * s10
-    return (
-        (c00 * b0 + c10 * b1 + c20 * b2) * inv,
-        (c01 * b0 + c11 * b1 + c21 * b2) * inv,
-        (c02 * b0 + c12 * b1 + c22 * b2) * inv,
-        det,
-    )
-
-
-def _aligned_rate(nx, ny, nz, n2, mf, mc, df, dc, kf, kc, v0x, v0y, v0z, g0, g1, g2, h):
-    """:func:`_implicit_rate` for Algorithm-2 gains ``X = x_f I + (x_c - x_f) n n^T / |n|^2``:
-    ``S = M + h/2 D + h^2/4 K`` has eigenvalue ``s_f`` across ``n`` (twice) and ``s_c`` along
-    it, so ``S^-1 b = b / s_f + (1/s_c - 1/s_f) (n.b) n / |n|^2``. Returns (v1..., det S).
-    """
-    a = 0.5 * h
-    c = 0.25 * h * h
-    pf, pc = a * df + c * kf, a * dc + c * kc
-    sf, sc = mf + pf, mc + pc
-    det = sf * sf * sc
-    if not (abs(det) > 1e-300 and det - det == 0.0):
-        return 0.0, 0.0, 0.0, det
-    qf = mf - pf
-    r = ((mc - pc) - qf) * (nx * v0x + ny * v0y + nz * v0z) / n2  # (M - P) v0 = qf v0 + r n
-    bx, by, bz = qf * v0x + r * nx + h * g0, qf * v0y + r * ny + h * g1, qf * v0z + r * nz + h * g2
-    isf = 1.0 / sf
-    u = (1.0 / sc - isf) * (nx * bx + ny * by + nz * bz) / n2
-    return bx * isf + u * nx, by * isf + u * ny, bz * isf + u * nz, det
-
-
-def _torque_input(mx, my, mz, ex, ey, ez, eta, yx, yy, yz):
-    """The orientation step's input ``g = mu - 2 E^T Ko eps = mu - 2 (eta y + eps x y)`` with
-    ``y = Ko eps`` (the elastic torque at the start of the step), as three floats.
-    """
-    return (mx - 2.0 * (eta * yx + ey * yz - ez * yy),
-            my - 2.0 * (eta * yy + ez * yx - ex * yz),
-            mz - 2.0 * (eta * yz + ex * yy - ey * yx))
-
 
 _ALIGNED_INPUT_ERROR = (
     "Admittance.step_aligned: wrench_error_base must be a (6,) ndarray, n_base a non-zero (3,) "
@@ -203,8 +44,8 @@ def _read_only(values) -> np.ndarray:
 class Admittance:
     """Position (eq. 16) and quaternion orientation (ref. [21]) admittance, one step per tick.
 
-    Holds the offsets of the compliant frame from the desired frame (module docstring), starts
-    at rest with zero offset. Use::
+    Holds the offsets of the compliant frame from the desired frame (see
+    :mod:`ur_surface.admittance`), starts at rest with zero offset. Use::
 
         adm = Admittance()
         wrench_error(wrench_ext_base, f_d_base, out=w_err)          # per tick
@@ -308,7 +149,7 @@ class Admittance:
         Ko: np.ndarray,
         dt: float,
     ) -> AdmittanceStatus:
-        """Advance the admittance by ``dt`` under the wrench error (see the module docstring).
+        """Advance the admittance by ``dt`` under the wrench error (:mod:`ur_surface.admittance`).
 
         Parameters
         ----------
@@ -406,9 +247,10 @@ class Admittance:
         orientation_gains: tuple[float, float, float, float, float, float],
         dt: float,
     ) -> AdmittanceStatus:
-        """:meth:`step_aligned` on floats: the wrench error ``[f_e; mu_e]`` [N, Nm] and the
-        normal ``n`` (non-zero; normalised here), base frame. The servo loop's path (no array is
-        read or written).
+        """:meth:`step_aligned` on floats: the servo loop's path (no array is read or written).
+
+        The wrench error ``[f_e; mu_e]`` [N, Nm] and the normal ``n`` (non-zero; normalised
+        here) are in the base frame.
         """
         try:
             if not 0.0 < dt <= self.MAX_DT:
@@ -516,9 +358,10 @@ class Admittance:
     def compliant_pose_floats(
         self, px: float, py: float, pz: float, q_d_wxyz: tuple[float, float, float, float]
     ) -> tuple[float, float, float, tuple[float, float, float, float]]:
-        """:meth:`compliant_pose` on floats: ``x_c = x_d + x_e`` [m] and ``q_c = q_e q_d``
-        (unit quaternions ``(w, x, y, z)``, scalar-first like :mod:`ur_surface.geometry`'s
-        tuple helpers), base frame. Returns ``(x, y, z, q_c)``.
+        """:meth:`compliant_pose` on floats: ``x_c = x_d + x_e`` [m] and ``q_c = q_e q_d``.
+
+        Unit quaternions ``(w, x, y, z)``, scalar-first like :mod:`ur_surface.geometry`'s
+        tuple helpers; base frame. Returns ``(x, y, z, q_c)``.
         """
         ex, ey, ez = self._xs
         x, y, z, w = self._qs
