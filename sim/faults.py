@@ -20,6 +20,8 @@ timestamp_stall    the reported state freezes (same package repeated, timestamp 
 nan / inf          component ``axis`` (-1: all six) of ``signal`` reads NaN / +inf for
                    ``duration`` (0: one sample).
 spike              ``magnitude`` is added to that component for ``duration`` (0: one sample).
+freeze             that component keeps the value it had when the fault started (a frozen
+                   sensor) for ``duration`` (0: latched).
 delay              the reported state is ``magnitude`` seconds old for ``duration`` (0:
                    latched); bounded by the history length (:data:`HISTORY_SECONDS`). The
                    history is recorded only once a delay is scheduled (:meth:`FaultSchedule.
@@ -71,7 +73,7 @@ def check_fault(f: FaultParams, robot_names: Iterable[str]) -> None:
         raise ValueError(f"sim.faults: unknown kind {f.kind!r} (expected one of {FAULT_KINDS})")
     if f.robot not in names:
         raise ValueError(f"sim.faults: unknown robot {f.robot!r} (have {names})")
-    if f.kind in ("nan", "inf", "spike") and f.signal not in FAULT_SIGNALS:
+    if f.kind in _CORRUPTIONS and f.signal not in FAULT_SIGNALS:
         raise ValueError(f"sim.faults: unknown signal {f.signal!r} (expected {FAULT_SIGNALS})")
     if not -1 <= f.axis <= 5:
         raise ValueError(f"sim.faults: axis must be -1..5, got {f.axis}")
@@ -83,6 +85,9 @@ def check_fault(f: FaultParams, robot_names: Iterable[str]) -> None:
         raise ValueError(f"sim.faults: delay magnitude must be in (0, {HISTORY_SECONDS}] s")
 
 
+_CORRUPTIONS = ("nan", "inf", "spike", "freeze")
+
+
 @dataclass
 class _Corruption:
     start: int  # index range in ArmState.vec
@@ -91,6 +96,7 @@ class _Corruption:
     magnitude: float
     t_end: float  # corrupt while t < t_end; one-shot faults use -inf after the first sample
     one_shot: bool
+    held: np.ndarray | None = None  # freeze: the value held
 
 
 class LinkFaults:
@@ -136,6 +142,10 @@ class LinkFaults:
                 seg[:] = np.nan
             elif c.kind == "inf":
                 seg[:] = np.inf
+            elif c.kind == "freeze":
+                if c.held is None:
+                    c.held = seg.copy()
+                seg[:] = c.held
             else:
                 seg += c.magnitude
             if not c.one_shot and t + 1e-12 < c.t_end:
@@ -220,11 +230,10 @@ def apply_fault(
         force = np.zeros(3)
         force[f.axis] = f.magnitude
         arm.push(force, latched_end)
-    elif k in ("nan", "inf", "spike"):
+    elif k in _CORRUPTIONS:
         s = ArmState.SLICES[SIGNAL_FIELDS[f.signal]]
         start, stop = (s.start, s.stop) if f.axis < 0 else (s.start + f.axis, s.start + f.axis + 1)
-        link.corruptions.append(
-            _Corruption(start, stop, k, f.magnitude, t + f.duration, f.duration <= 0.0)
-        )
+        one_shot = f.duration <= 0.0 and k != "freeze"
+        link.corruptions.append(_Corruption(start, stop, k, f.magnitude, latched_end, one_shot))
     else:  # pragma: no cover - check_fault rejects unknown kinds
         raise ValueError(f"unknown fault kind {k!r}")

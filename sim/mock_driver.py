@@ -75,7 +75,6 @@ class MockDriver(Driver):
         self._lookahead_time = servo.lookahead_time
         self._gain = servo.gain
         self._i_speed_scaling = ArmState.SLICES["speed_scaling"].start
-        self.payload: tuple[float, tuple] | None = None  #: the last set_payload (recorded only)
         # like ur_rtde's RTDEControlInterface: (re)start the control script when it is not
         # running; refused while a safety stop or power-off holds the arm (servo_l then fails)
         if not self.arm.program_running:
@@ -115,9 +114,9 @@ class MockDriver(Driver):
         out.speed_scaling = r.vec[self._i_speed_scaling]
 
     def _set_payload(self, mass: float, cog_flange: np.ndarray) -> None:
-        """Recorded only: the simulated F/T reading carries no gravity (no payload model)."""
+        """The arm's compensated payload (reported; the mock's F/T reading carries no gravity)."""
         self._check()
-        self.payload = (mass, tuple(cog_flange.tolist()))
+        self.arm.payload.set_compensated(mass, cog_flange)
 
     def _servo_l(self, target_pose_base: np.ndarray) -> bool:
         if self._disconnected or self.link.connection_lost:

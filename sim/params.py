@@ -321,6 +321,7 @@ FAULT_KINDS = (
     "inf",  # ... reads +inf for `duration`
     "spike",  # ... gets `magnitude` added for `duration`
     "delay",  # state packages arrive `magnitude` seconds late for `duration`
+    "freeze",  # `signal` component `axis` (-1: all) holds its value for `duration` (0: latched)
     "speed_slider",  # the teach pendant's speed slider moves to `magnitude` (0..1) at t
     "push",  # a hand pushes the tool: `magnitude` N along flange axis `axis` (0..2), `duration`
 )

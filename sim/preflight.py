@@ -84,20 +84,18 @@ def sim_findings(config, robot: str = "follower") -> list[Finding]:
 def probe_mock(config, window: float = 2.0) -> RobotSnapshot:
     """Snapshot of the mock's follower arm over ``window`` seconds of world time.
 
-    The mock models no payload: it reports the config's (the simulated tool is what the config
-    says), and no controller version (``"mock"``).
+    The payload is the arm's installation payload (:mod:`ur_surface_sim.plant.payload`, the
+    simulated tool); no controller version (``"mock"``).
     """
     world = World(config.sim)
     arm = world.arm("follower")
     rep = arm.reported
-    mass, cog = config.robot.payload_mass, config.robot.payload_cog_flange
     s = RobotSnapshot(
         robot_mode=int(rep.robot_mode), safety_mode=int(rep.safety_mode),
         # no other program can be running on the mock
         runtime_state=int(RuntimeState.STOPPED), version="mock", model=dashboard_name(arm.model),
         q=np.array(rep.actual_q), tcp_pose_base=np.array(rep.actual_TCP_pose),
-        payload_mass=float("nan") if mass is None else float(mass),
-        payload_cog_flange=np.full(3, np.nan) if cog is None else np.asarray(cog, dtype=float),
+        payload_mass=arm.payload.mass, payload_cog_flange=arm.payload.cog_flange.copy(),
     )
     period = 1.0 / float(config.robot.frequency)
     n = round(window / period)
@@ -106,4 +104,5 @@ def probe_mock(config, window: float = 2.0) -> RobotSnapshot:
         world.advance(period)
         s.times[k] = world.t
         s.forces[k] = rep.actual_TCP_force
+    s.speed_scaling = s.target_speed_fraction = rep.scalar("speed_scaling")
     return s

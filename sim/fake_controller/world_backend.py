@@ -21,7 +21,6 @@ import numpy as np
 
 from ur_surface_sim.fake_controller.backend import ArmSample
 from ur_surface_sim.fake_controller.motions import GAIN, LOOKAHEAD_TIME, MotionGenerator
-from ur_surface_sim.fake_controller.payload import Payload
 from ur_surface_sim.plant import Motion, SimArm
 from ur_surface_sim.world import World
 
@@ -37,7 +36,7 @@ class WorldRobot:
         # the controller owns the program: no script runs until ur_rtde uploads one
         self.arm.stop_program("no program loaded")
         self.motions = MotionGenerator(self.arm)  #: moveJ, speedL, forceMode
-        self.payload = Payload()  #: the real tool's mass and the compensated one
+        self.payload = self.arm.payload  #: the real tool's mass and the compensated one
         self._t_cycle = world.t
         self.teaching = False  #: teach mode (freedrive) is on
         self.ft_frozen = False  #: a sensor fault: the F/T reading stays at its first value

@@ -13,6 +13,7 @@ from ur_surface_sim.contact import FtSensor
 from ur_surface_sim.kinematics import pose_to_se3
 from ur_surface_sim.params import FtParams, PlantParams, RobotParams, resolved_robot
 from ur_surface_sim.plant.motion import ArmMotion
+from ur_surface_sim.plant.payload import Payload
 from ur_surface_sim.plant.state import _Q_IN, _Q_OUT, ArmState, Motion, SafetyMode
 
 __all__ = ["SimArm"]
@@ -146,6 +147,8 @@ class SimArm(ArmMotion):
         self.wrench_true_base = np.zeros(6)  #: environment -> tool wrench at the TCP, base axes
         self.true_normal_base = np.full(3, np.nan)  #: outward normal at the contact, base axes
         self.in_contact = False
+        #: the installation's payload (what setPayload changes) against the real tool
+        self.payload = Payload()
         self.pushing = False  #: a hand pushes the tool (:meth:`push`)
         self._push_flange = np.zeros(3)
         self._push_until = 0.0

@@ -23,10 +23,13 @@ def test_default_config_on_the_mock(capsys) -> None:
     code, out, err = check(capsys)
     assert code == 0, out
     lines = out.splitlines()
-    assert all(line.split()[0] in ("PASS", "WARN") for line in lines)
-    for item in ("reach", "workspace", "F/T at rest", "speed slider", "TCP", "sim surface"):
+    assert len(lines) == 15 and all(line.startswith("PASS  ") for line in lines), out
+    for item in ("reach", "workspace", "F/T at rest", "speed slider", "TCP", "sim surface",
+                 "payload"):
         assert any(item in line and line.startswith("PASS") for line in lines), (item, out)
-    assert "0 failed" in err
+    assert "0 failed, 0 warnings" in err
+    # payload_mass null: the robot's installation payload is the one in use, and says so
+    assert any("1.00 kg" in x and "robot's installation" in x for x in lines), out
 
 
 @pytest.mark.parametrize(("overrides", "item", "words"), [
@@ -34,6 +37,11 @@ def test_default_config_on_the_mock(capsys) -> None:
       "limits.workspace_max=[2, 2, 2]"], "reach", "out of reach"),
     (["limits.workspace_max=[0.4, 1.0, 1.2]"], "workspace", "outside the workspace box"),
     (["sim.surface.kind=sphere"], "sim surface", "inside the simulated sphere"),
+    # the mock's installation payload is 1.0 kg at 5 cm: a config that says otherwise
+    (["robot.payload_mass=1.5", "robot.payload_cog_flange=[0, 0, 0.05]"], "payload",
+     "the config's 1.50 kg"),
+    (["sim.faults=[{kind: speed_slider, t: 0, magnitude: 0.5}]"], "speed slider", "at 50 %"),
+    (["sim.faults=[{kind: freeze, signal: force, t: 0}]"], "F/T at rest", "(frozen)"),
 ])
 def test_fails_give_the_line_and_exit_1(capsys, overrides, item, words) -> None:
     sets = [a for o in overrides for a in ("--set", o)]

@@ -46,9 +46,13 @@ def dashboard(host: str, line: str) -> str:
 def test_check_passes_on_the_default_config(fake_robot) -> None:
     p = check(fake_robot.host)
     assert p.returncode == 0, p.stdout + p.stderr
-    assert not fails(p)
-    items = [line.split()[1] for line in p.stdout.splitlines()]
-    assert {"reach", "workspace", "controller", "TCP", "speed", "F/T"} <= set(items)
+    lines = p.stdout.splitlines()
+    assert len(lines) == 14 and all(x.startswith("PASS  ") for x in lines), p.stdout
+    assert "0 failed, 0 warnings" in p.stderr
+    items = [line.split()[1] for line in lines]
+    assert {"reach", "workspace", "controller", "TCP", "speed", "F/T", "payload"} <= set(items)
+    # payload_mass null (config/paper.yaml): the robot's installation payload is in use
+    assert any("payload" in x and "1.00 kg" in x and "installation" in x for x in lines)
     assert "RTDEControlInterface" not in p.stderr
     assert "control script playing" not in fake_robot.log()  # read-only: nothing uploaded
 
@@ -80,11 +84,26 @@ def test_check_payload_mismatch(fake_robot) -> None:
     assert any(x.startswith("PASS  payload") for x in ok.stdout.splitlines())
 
 
-def test_check_unreachable_start_pose(fake_robot) -> None:
-    p = check(fake_robot.host, "--set", "task.start_pose_base=[0.9, 0, 0.215, 3.14159265, 0, 0]",
+def test_check_unreachable_start_pose_singular_path_and_out_of_the_box(fake_robot,
+                                                                      tmp_path) -> None:
+    host = fake_robot.host
+    p = check(host, "--set", "task.start_pose_base=[0.9, 0, 0.215, 3.14159265, 0, 0]",
               "--set", "limits.workspace_max=[2, 2, 2]")
     assert p.returncode == 1
-    assert any("reach" in line and "task.start_pose_base" in line for line in fails(p))
+    assert [x.split()[1] for x in fails(p)] == ["reach"], p.stdout
+    assert "task.start_pose_base" in fails(p)[0] and "out of reach" in fails(p)[0]
+    # a path that runs to the base axis (the shoulder singularity)
+    t = np.linspace(0.0, 20.0, 41)
+    rows = np.column_stack([t, -0.40 * t / 20.0, np.zeros((41, 5))])
+    csv = tmp_path / "sing.csv"
+    np.savetxt(csv, rows, delimiter=",")
+    p = check(host, "--set", "task.path.kind=csv", "--set", f"task.path.csv.file={csv}")
+    assert p.returncode == 1
+    assert any(x.split()[1] == "reach" and "singularity" in x for x in fails(p)), p.stdout
+    # a box the path leaves
+    p = check(host, "--set", "limits.workspace_max=[0.4, 1.0, 1.2]")
+    assert p.returncode == 1
+    assert any("workspace" in x and "outside the workspace box" in x for x in fails(p))
 
 
 @pytest.mark.fake_robot(args=["--set", "robot.model=ur10e"])

@@ -12,10 +12,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from ur_surface_sim.fake_controller.backend import ArmSample
-from ur_surface_sim.fake_controller.payload import G
 from ur_surface_sim.fake_controller.world_backend import WorldRobot
 from ur_surface_sim.params import FOLLOWER_DEFAULT, SimConfig, SurfaceParams
 from ur_surface_sim.plant import Motion
+from ur_surface_sim.plant.payload import G
 from ur_surface_sim.world import World
 
 DT = 0.002

@@ -18,7 +18,9 @@ Thresholds and their sources:
 - Payload: ``run`` sends ``robot.payload_mass`` / ``robot.payload_cog_flange`` at start; a
   robot whose payload differs from the config's by more than :data:`PAYLOAD_TOLERANCE` fails:
   one of the two is not the tool (the difference's weight leaks into the force reading as the
-  tool tilts).
+  tool tilts). With ``robot.payload_mass`` null ``run`` sends nothing and the robot's
+  installation payload is the one in use, as for any program on the arm: that passes, with its
+  value (the F/T offset at rest warns when a large part of the tool's weight is uncompensated).
 """
 
 from __future__ import annotations
@@ -158,8 +160,8 @@ def payload_finding(s: RobotSnapshot, mass: float | None, cog: np.ndarray | None
         return Finding("payload", WARN, "the robot did not report its payload")
     robot = f"{s.payload_mass:.2f} kg at {np.round(s.payload_cog_flange, 3).tolist()} m"
     if mass is None:
-        return Finding("payload", WARN, f"robot.payload_mass is not set: run keeps the robot's "
-                       f"payload ({robot}); set it to the tool's mass", "robot.payload_mass")
+        return Finding("payload", PASS, f"{robot}, the robot's installation (robot.payload_mass "
+                       "null: run keeps it)")
     dm = abs(s.payload_mass - mass)
     dc = float(np.linalg.norm(s.payload_cog_flange - cog)) if cog is not None else 0.0
     if dm > PAYLOAD_TOLERANCE[0] or dc > PAYLOAD_TOLERANCE[1]:

@@ -1,4 +1,9 @@
-"""The payload the fake controller compensates, against the tool the arm really carries.
+"""The payload a simulated controller compensates, against the tool the arm really carries.
+
+Every :class:`ur_surface_sim.plant.SimArm` has one (:attr:`SimArm.payload`): its installation
+payload, what ``setPayload`` changes and RTDE's ``payload`` / ``payload_cog`` report. The fake
+controller adds its gravity effects to the F/T reading (below); the mock only reports it (its
+reading carries no gravity).
 
 A UR controller subtracts the gravity of the *configured* payload (``setPayload(mass, cog)`` or
 the installation's) from the F/T reading it reports as ``actual_TCP_force``; ``ft_raw_wrench`` is
@@ -19,15 +24,21 @@ from __future__ import annotations
 import numpy as np
 
 G = 9.80665  #: [m/s^2] standard gravity
+INSTALLED_MASS = 1.0  #: [kg] the simulated tool, and the installation's payload
+INSTALLED_COG_FLANGE = (0.0, 0.0, 0.05)  #: [m] its centre of gravity, flange frame
 
 
 class Payload:
     """Real tool (mass [kg], centre of gravity in the flange frame [m]) and the compensated one.
 
-    By default the installation is right: the compensated payload equals the real tool.
+    By default the installation is right: the compensated payload equals the real tool, the
+    simulated cell's 1.0 kg at 5 cm along the flange z (:data:`INSTALLED_MASS`,
+    :data:`INSTALLED_COG_FLANGE`).
     """
 
-    def __init__(self, real_mass: float = 1.0, real_cog_flange=(0.0, 0.0, 0.05)) -> None:
+    def __init__(self, real_mass: float | None = None, real_cog_flange=None) -> None:
+        real_mass = INSTALLED_MASS if real_mass is None else real_mass
+        real_cog_flange = INSTALLED_COG_FLANGE if real_cog_flange is None else real_cog_flange
         self.real_mass = float(real_mass)
         self.real_cog_flange = np.array(real_cog_flange, dtype=float)
         self.mass = self.real_mass  #: compensated mass [kg] (RTDE ``payload``)
