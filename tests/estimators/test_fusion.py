@@ -223,13 +223,40 @@ def test_biased_force_while_sliding_fast_leans_on_the_velocity():
     vs = circle_velocities(20.0, freq=0.5)  # 157 mm/s on a static plane: velocity is exact
     bias = 1.5 * T1  # a 1.5 N lateral bias: 8.5 deg on the force direction alone
     fs = contact_forces(N_TRUE, vs, bias=bias, noise=0.3)
-    est = fusion(n0=N_TRUE)
+    est = fusion(n0=N_TRUE, bias_rate=0.0)  # the distrust alone (the bias is not learned)
     errors = run(est, vs, fs, truth=N_TRUE)
-    force_only = run(fusion(n0=N_TRUE, surface_speed=10.0), vs, fs, truth=N_TRUE)
+    force_only = run(fusion(n0=N_TRUE, surface_speed=10.0, bias_rate=0.0), vs, fs,
+                     truth=N_TRUE)
     assert np.mean(force_only[-2500:]) > math.radians(6.0)
     assert np.mean(errors[-2500:]) < math.radians(2.0)
     assert est.disagreement > 0.0
     assert est.force_weight < 0.5
+
+
+def test_force_bias_learned_from_the_velocity_while_sliding_fast():
+    # the same 1.5 N lateral bias, 90 s: the along-slip disagreement f_n d = b . u sweeps every
+    # tangent direction as the slip turns; the learned bias is removed from the force
+    vs = circle_velocities(90.0, freq=0.5)
+    bias = 1.5 * T1
+    fs = contact_forces(N_TRUE, vs, bias=bias, noise=0.3)
+    est = fusion(n0=N_TRUE)
+    errors = run(est, vs, fs, truth=N_TRUE)
+    learned = np.array([est._bx, est._by, est._bz])
+    tangent = learned - (learned @ N_TRUE) * N_TRUE
+    np.testing.assert_allclose(tangent, bias, atol=0.15)
+    assert np.mean(errors[-5000:]) < math.radians(0.6)
+    est.reset()
+    assert (est._bx, est._by, est._bz) == (0.0, 0.0, 0.0)
+
+
+def test_force_bias_not_learned_at_the_papers_speed_on_a_moving_part():
+    # at 16 mm/s the velocity constraint is off by the part's own normal speed (surface_speed
+    # 10 mm/s): far too noisy to see a bias of a few tenths of a newton; learning stays off
+    vs = circle_velocities(30.0, freq=0.05)
+    fs = contact_forces(N_TRUE, vs, bias=0.5 * T1, noise=0.3)
+    est = fusion(n0=N_TRUE)
+    run(est, vs, fs)
+    assert math.hypot(est._bx, est._by, est._bz) < 0.05
 
 
 def test_friction_learning_on_a_static_surface():

@@ -177,6 +177,8 @@ class FusionParams:
                                   "this slip speed", gt=0.0)
     curvature_memory: float = spec(10.0, "s", "the learned curvature is forgotten over this "
                                    "time", gt=0.0)
+    bias_rate: float = spec(0.2, "1/s", "learning rate of the force bias from the velocity "
+                            "where the tool slides fast (0: off)", min=0.0)
 
 
 #: estimator name (``make_estimator``) -> field of :class:`EstimatorConfig` holding its table

@@ -14,10 +14,14 @@ from ur_surface.estimators.base import Estimator
 __all__ = ["Fusion"]
 
 #: parameters that may be zero (friction-free contact, friction learning off)
-_MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass", "rate_gain", "curvature_gain")
+_MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass", "rate_gain", "curvature_gain",
+                "bias_rate")
 _D_MAX_SQ = 0.5 ** 2  #: [rad^2] beyond this disagreement the tool is not sliding (see d)
 _ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inertia compensation)
 _MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
+_BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0.15 rad
+_BIAS_NOISE = 0.05  #: [rad] velocity-constraint noise at which the bias learns at half rate
+_BIAS_FORCE = 0.6  #: [-] ... and only above this fraction of the low-passed normal force
 
 
 class Fusion(Estimator):
@@ -100,6 +104,27 @@ class Fusion(Estimator):
     motion and the path keep their phase. The rate state trades a smaller lag for more noise
     (the loop's bandwidth grows).
 
+    Force bias (``bias_rate`` > 0): the along-slip disagreement measures the force error
+    itself, not the estimate's: with ``n`` the true normal, ``f_c = f_n n + b`` and
+    ``n . v = v_s`` (the surface's own normal speed), ``d = b . u_s / f_n + v_s / |v_t|`` to
+    first order for any estimate (``u_s`` the slip direction). So ``f_n d`` is a measurement
+    of ``b . u_s``, and as the slip turns it sweeps every tangent direction. ``b`` (base axes
+    [N]) is learned by LMS, ``b <- b + dt bias_rate c q f_n clip(d, 0.15) u_s`` with
+    ``q = |v_t|^2 / (|v_t|^2 + (surface_speed / 0.05)^2)`` (the velocity constraint's noise
+    ``surface_speed / |v_t|`` against 0.05 rad), only above 0.6 times the low-passed normal
+    force (not while bouncing), and subtracted from the force (``f_c = f + mu f_n u - b``).
+    Rate: about ``bias_rate q / 2`` [1/s] per tangent axis (a time constant of about 25 s at
+    157 mm/s with the defaults). Observability: on the paper's moving plate at 16 mm/s
+    ``v_s / |v_t|`` is 0.39 rad rms and correlated over the plate's period (12.6 s), against
+    the bias's 0.01-0.05 rad: not observable in a minute, and ``q`` = 0.006 keeps the
+    learning off; at 157 mm/s ``v_s / |v_t|`` is 0.04 rad and the bias is learned. It learns
+    what is constant in base axes (a drift since zeroing, the payload leak at the current
+    tilt); an error that turns with the slip (the friction coefficient's error, an inertial
+    force across the slip) is not seen. Failure mode: while a large bias is being learned the
+    disagreement falls before the bias is removed, so the force is trusted early: a 1.5 N
+    bias at 157 mm/s costs up to about 3.5 deg over the first 30 s (1.3 deg with
+    ``bias_rate`` 0), 0.4 deg once learned (80 s).
+
     Friction (``friction`` = ``mu``, the coefficient the ``identify`` command measures): fixed
     unless ``friction_rate`` > 0, then learned by LMS on the friction ratio along the measured
     velocity, ``mu <- mu + dt friction_rate c g (-(f . v) / (f_n |v|) - mu)`` with
@@ -116,7 +141,8 @@ class Fusion(Estimator):
     ``disagreement_time`` = 2 [s]; ``distrust`` = 10 [-] (how strongly a disagreement excess
     ``D`` lowers the force's weight: a bias seen along the slip is only half of it on average);
     ``curvature_gain`` = 3 [1/s^2]; ``curvature_speed`` = 0.02 [m/s]; ``curvature_memory``
-    = 10 [s]; ``rate_gain`` = 0 [1/s^2] (off); ``rate_memory`` = 2 [s].
+    = 10 [s]; ``rate_gain`` = 0 [1/s^2] (off); ``rate_memory`` = 2 [s]; ``bias_rate`` = 0.2
+    [1/s].
 
     Rate: where the force dominates (at standstill, or sliding slower than ``surface_speed``
     times ``f_n / force_noise``) the error decays at ``gamma`` [1/s] in every tangent direction
@@ -137,9 +163,10 @@ class Fusion(Estimator):
     the slip by ``atan(mu - mu_true)``. A NaN or huge force or velocity is refused (estimate,
     friction and disagreement unchanged); a missing force (``force_base=None``) is refused too.
 
-    Memory: the friction estimate, ``D``, the acceleration filter, the curvature ``W`` and the
-    turn rate ``r``. Without contact the estimate is held; at standstill in contact the turn
-    rate moves it beyond what the force does by at most ``|r| rate_memory``
+    Memory: the friction estimate, ``D``, the acceleration filter, the curvature ``W``, the
+    force bias ``b`` and the turn rate ``r``. Without contact the estimate is held; at
+    standstill in contact the turn rate moves it beyond what the force does by at most
+    ``|r| rate_memory``
     (:meth:`memory_bound`). Runs at standstill (``runs_at_standstill``).
     """
 
@@ -163,6 +190,7 @@ class Fusion(Estimator):
         "curvature_gain": 3.0,
         "curvature_speed": 0.02,
         "curvature_memory": 10.0,
+        "bias_rate": 0.2,
     }
 
     def __init__(self, initial_normal, **params: float) -> None:
@@ -185,6 +213,8 @@ class Fusion(Estimator):
         self._kw = p["curvature_gain"]
         self._vw_sq = p["curvature_speed"] ** 2
         self._inv_tw = 1.0 / p["curvature_memory"]
+        self._kb = p["bias_rate"]
+        self._vb_sq = (p["surface_speed"] / _BIAS_NOISE) ** 2
         self._reset_state()
 
     @classmethod
@@ -205,6 +235,8 @@ class Fusion(Estimator):
         self._rx = self._ry = self._rz = 0.0  # turn rate of the normal [rad/s], tangent
         # shape operator W (symmetric, base axes) [1/m]: w00 w01 w02 w11 w12 w22
         self._w = (0.0,) * 6
+        self._bx = self._by = self._bz = 0.0  # learned force bias [N], base axes
+        self._fn_lp = 0.0  # low-passed normal force while sliding [N]
 
     def _advance(self, vx, vy, vz, speed_sq, dt):  # never called: uses_force routes around it
         return 0.0, 0.0, 0.0
@@ -222,8 +254,8 @@ class Fusion(Estimator):
         tx, ty, tz = vx - s * nx, vy - s * ny, vz - s * nz  # slip in the estimated plane
         vt_sq = tx * tx + ty * ty + tz * tz
         den = vt_sq + self._vs_sq
-        k = self._mu * fn / math.sqrt(den)  # f_c = f + mu f_n u (+ m a)
-        cx, cy, cz = fx + k * tx, fy + k * ty, fz + k * tz
+        k = self._mu * fn / math.sqrt(den)  # f_c = f + mu f_n u - b (+ m a)
+        cx, cy, cz = fx + k * tx - self._bx, fy + k * ty - self._by, fz + k * tz - self._bz
         if self._mass:
             m = self._mass
             self._accelerate(vx, vy, vz, dt)
@@ -250,6 +282,8 @@ class Fusion(Estimator):
                 d * d - var_f - var_v - self._excess)
             w_f = 1.0 / (var_f + self._distrust * excess) if excess > 0.0 else 1.0 / var_f
             w_v = vt_sq * self._inv_surf_sq
+            if self._kb:
+                self._learn_bias(d, fn, tx, ty, tz, vt_sq, den, c, a, dt)
         wsum = w_f + w_v
         self._weight_f = w_f / wsum
         if self._rate > 0.0 and speed_sq > 0.0:
@@ -291,6 +325,20 @@ class Fusion(Estimator):
                 b * w4 + h * (iy * tz + iz * ty), b * w5 + k * iz * tz,
             )
         return px, py, pz
+
+    def _learn_bias(self, d, fn, tx, ty, tz, vt_sq, den, c, a, dt) -> None:
+        """LMS of the force bias ``b`` on the along-slip disagreement ``f_n d = b . u``."""
+        self._fn_lp += a * (fn - self._fn_lp)  # a = dt / disagreement_time
+        if fn < _BIAS_FORCE * self._fn_lp:
+            return
+        if d > _BIAS_CLIP:  # Huber: an outlier (a bounce) pulls no harder than this
+            d = _BIAS_CLIP
+        elif d < -_BIAS_CLIP:
+            d = -_BIAS_CLIP
+        k = dt * self._kb * c * vt_sq / (vt_sq + self._vb_sq) * fn * d / math.sqrt(den)
+        self._bx += k * tx
+        self._by += k * ty
+        self._bz += k * tz
 
     def _accelerate(self, vx, vy, vz, dt) -> None:
         """Low-passed finite-difference acceleration of the contact point [m/s^2]."""
