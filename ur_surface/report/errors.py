@@ -20,7 +20,6 @@
 
 from __future__ import annotations
 
-import datetime as dt
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -36,9 +35,36 @@ from ur_surface.report.logs import (
     scalar,
     vector,
 )
+from ur_surface.report.measures import (
+    TURN_RATE_SPAN,
+    along_path_lag,
+    angular_error,
+    in_plane_error,
+    tool_tilt,
+    turn_rate,
+    velocity,
+)
+from ur_surface.report.two_robots import align_true_normal, check_overlap, plate_base_rotation
 
-#: The estimate's turn rate is taken over this time span [s] (500 Hz differences are noise).
-TURN_RATE_SPAN = 0.1
+#: the measures and the two-robot helpers are re-exported: ``report.errors.turn_rate`` etc.
+__all__ = [
+    "ESTIMATE_HELD",
+    "ESTIMATE_REFUSED",
+    "TURN_RATE_SPAN",
+    "RunErrors",
+    "TableRow",
+    "align_true_normal",
+    "along_path_lag",
+    "angular_error",
+    "check_overlap",
+    "in_plane_error",
+    "plate_base_rotation",
+    "run_errors",
+    "tool_tilt",
+    "turn_rate",
+    "velocity",
+]
+
 #: ``controller_status`` codes of a held estimate and a refused sample.
 ESTIMATE_HELD = int(ControllerStatus.ESTIMATE_HELD)
 ESTIMATE_REFUSED = int(ControllerStatus.ESTIMATE_REFUSED)
@@ -135,167 +161,6 @@ def _stat(x: np.ndarray | None, fn) -> float | None:
     return float(fn(x)) if x.size else None
 
 
-def in_plane_error(
-    actual_base: np.ndarray, desired_base: np.ndarray, plane_normal_base: np.ndarray
-) -> np.ndarray:
-    """``|(I - m m^T)(p_actual - p_desired)|`` per row: (N,3), (N,3), (3,)|(N,3) -> (N,) [m]."""
-    return np.linalg.norm(_in_plane(actual_base, desired_base, plane_normal_base), axis=-1)
-
-
-def _in_plane(actual: np.ndarray, desired: np.ndarray, plane_normal: np.ndarray) -> np.ndarray:
-    m = np.asarray(plane_normal, dtype=float)
-    m = m / np.linalg.norm(m, axis=-1, keepdims=True)
-    e = np.asarray(actual, dtype=float) - np.asarray(desired, dtype=float)
-    return e - np.sum(e * m, axis=-1, keepdims=True) * m
-
-
-def along_path_lag(actual: np.ndarray, desired: np.ndarray, plane_normal: np.ndarray,
-                   t: np.ndarray) -> np.ndarray:
-    """In-plane error behind the desired path, ``-e_inplane . t_hat`` per row -> (N,) [m].
-
-    ``t_hat`` is the desired path's unit tangent (from its time derivative); NaN where the
-    desired path stands still (no direction).
-    """
-    vel = velocity(desired, t)
-    speed = np.linalg.norm(vel, axis=1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        tangent = np.where(speed > 1e-6, vel / speed, np.nan)
-    return -np.sum(_in_plane(actual, desired, plane_normal) * tangent, axis=1)
-
-
-def velocity(x: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Time derivative of ``x`` (N, k) at times ``t`` (N,) -> (N, k); NaN where the time does
-    not advance (a repeated controller timestamp) or with fewer than two rows.
-    """
-    x = np.asarray(x, dtype=float)
-    if x.shape[0] < 2:
-        return np.full(x.shape, np.nan)
-    dx = np.gradient(x, axis=0)
-    dt = np.gradient(np.asarray(t, dtype=float))[:, None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(dt > 0, dx / dt, np.nan)
-
-
-def angular_error(normal_est: np.ndarray, normal_true: np.ndarray) -> np.ndarray:
-    """Riemannian distance on S^2 per row, (N, 3), (N, 3) -> (N,) [rad].
-
-    Uses :func:`ur_surface.geometry.sphere_distance` (the one place for sphere geometry).
-    """
-    from ur_surface.geometry import sphere_distance
-
-    est = np.asarray(normal_est, dtype=float)
-    true = np.asarray(normal_true, dtype=float)
-    est = est / np.linalg.norm(est, axis=1, keepdims=True)
-    true = true / np.linalg.norm(true, axis=1, keepdims=True)
-    return np.array([float(sphere_distance(a, b)) for a, b in zip(est, true, strict=True)])
-
-
-def turn_rate(t: np.ndarray, normal: np.ndarray, span: float = TURN_RATE_SPAN) -> np.ndarray:
-    """How fast a unit vector turns: angle between ``normal[k]`` and ``normal[k - s]`` over
-    their time difference, ``s`` ticks ~ ``span`` [s]: (N,), (N, 3) -> (N,) [deg/s] (NaN for
-    the first ``s`` ticks).
-    """
-    out = np.full(t.shape, np.nan)
-    if t.size < 2:
-        return out
-    s = max(1, round(span / float(np.median(np.diff(t)))))
-    if t.size <= s:
-        return out
-    a, b = normal[s:], normal[:-s]
-    c = np.clip(np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)),
-                -1.0, 1.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out[s:] = np.degrees(np.arccos(c)) / (t[s:] - t[:-s])
-    return out
-
-
-def tool_tilt(tcp_pose_base: np.ndarray, start_pose_base: np.ndarray) -> np.ndarray:
-    """Angle of the tool z-axis from the start pose's: (N, 6), (6,) [m, rad rotvec] -> (N,) [rad]
-    (the quantity ``limits.max_tilt`` bounds).
-    """
-    from scipy.spatial.transform import Rotation
-
-    z = Rotation.from_rotvec(tcp_pose_base[:, 3:]).apply([0.0, 0.0, 1.0])
-    z0 = Rotation.from_rotvec(start_pose_base[3:]).apply([0.0, 0.0, 1.0])
-    return np.arccos(np.clip(z @ z0, -1.0, 1.0))
-
-
-def align_true_normal(
-    host_time: np.ndarray, plate_host_time: np.ndarray, plate_normal: np.ndarray
-) -> np.ndarray:
-    """The plate's true normal at the follower's host times: (N,), (M,), (M, 3) -> (N, 3).
-
-    Componentwise linear interpolation in host time, renormalised to unit length (for the
-    plate's 500 Hz samples this equals slerp to far below a micro-radian). Follower ticks
-    outside the plate log's time span get NaN rows (excluded by :func:`run_errors`).
-    """
-    tp = np.asarray(plate_host_time, dtype=float)
-    normal = np.asarray(plate_normal, dtype=float)
-    ok = np.isfinite(tp) & np.all(np.isfinite(normal), axis=1)
-    tp, normal = tp[ok], normal[ok]
-    if tp.size < 2:
-        raise ValueError("plate log has fewer than two valid samples")
-    order = np.argsort(tp, kind="stable")
-    tp, normal = tp[order], normal[order]
-    t = np.asarray(host_time, dtype=float)
-    out = np.column_stack([np.interp(t, tp, normal[:, i]) for i in range(3)])
-    out /= np.linalg.norm(out, axis=1, keepdims=True)
-    out[(t < tp[0]) | (t > tp[-1])] = np.nan
-    return out
-
-
-def plate_base_rotation(plate: LoadedLog, base_pose_follower: Sequence[float] | None = None
-                        ) -> np.ndarray:
-    """Rotation (3, 3) of the plate robot's base frame in the follower's base frame.
-
-    From ``base_pose_follower`` (6,) [m, rad rotvec] when given (the report's
-    ``--plate-base-pose``), else from the plate log's meta ``base_pose_follower`` (written by
-    ``ur-surface plate`` from ``plate.base_pose_follower`` and by the simulation from its cell).
-    Raises ValueError when neither is known: the plate's normals are in its own base frame and
-    can not be compared with the follower's estimate without it.
-    """
-    pose = base_pose_follower
-    if pose is None:
-        pose = plate.meta.get("base_pose_follower")
-    if pose is None:
-        raise ValueError(
-            "the plate log does not say where the plate robot's base is in the follower's "
-            "base frame: set plate.base_pose_follower when recording, or give --plate-base-pose"
-        )
-    pose = np.asarray(pose, dtype=float)
-    if pose.shape != (6,) or not np.all(np.isfinite(pose)):
-        raise ValueError(f"plate base pose: expected 6 finite numbers, got {pose.tolist()}")
-    from ur_surface.geometry import matrix_from_rotvec
-
-    return matrix_from_rotvec(pose[3:])
-
-
-def _utc(t: float) -> str:
-    return dt.datetime.fromtimestamp(t, dt.UTC).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]
-
-
-def _span(t: np.ndarray) -> tuple[float, float]:
-    t = t[np.isfinite(t)]
-    return (float(t.min()), float(t.max())) if t.size else (np.nan, np.nan)
-
-
-def check_overlap(log: LoadedLog, follow_host: np.ndarray, plate: LoadedLog,
-                  plate_host: np.ndarray) -> None:
-    """Raise ValueError, giving both spans, when the follower's follow phase and the plate
-    log do not overlap in host time.
-    """
-    a0, a1 = _span(follow_host)
-    b0, b1 = _span(plate_host)
-    if a1 >= b0 and b1 >= a0:
-        return
-    raise ValueError(
-        f"the logs' times do not overlap: {log.stem} follows from {_utc(a0)} to {_utc(a1)} "
-        f"UTC ({a1 - a0:.1f} s), the plate log {plate.stem} spans {_utc(b0)} to {_utc(b1)} "
-        f"UTC ({b1 - b0:.1f} s) (host clocks; the two logs must be from one run, on one host "
-        f"or NTP-synchronised hosts)"
-    )
-
-
 def run_errors(
     log: LoadedLog,
     plate: LoadedLog | None = None,
@@ -311,26 +176,16 @@ def run_errors(
     None. Raises ValueError if no follow-phase tick remains.
     """
     ticks = log.ticks
-    mask = np.ones(ticks.shape[0], dtype=bool)
-    if log.follow_phase is not None:
-        mask &= np.asarray(ticks["phase"]) == log.follow_phase
-        if not np.any(mask):
-            why = log.meta.get("message")
-            raise ValueError(f"{log.stem}: the run never reached the follow phase"
-                             + (f" ({why})" if isinstance(why, str) and why else ""))
+    mask = _follow_mask(log)
     tcp6 = vector(ticks, COLUMNS["tcp_pose"], 6, "TCP pose")
     tcp = tcp6[:, :3]
     desired = vector(ticks, COLUMNS["desired_pose"], 6, "desired pose")[:, :3]
     n_est = vector(ticks, COLUMNS["normal_est"], 3, "estimated normal")
-    mask &= np.all(np.isfinite(n_est), axis=1)
-    mask &= np.all(np.isfinite(tcp6), axis=1) & np.all(np.isfinite(desired), axis=1)
-    if not np.any(mask):
-        raise ValueError(f"{log.stem}: no follow-phase tick with a finite pose and estimate")
+    _keep(mask, log, "a finite pose and estimate", np.all(np.isfinite(n_est), axis=1)
+          & np.all(np.isfinite(tcp6), axis=1) & np.all(np.isfinite(desired), axis=1))
     n_true, truth = _true_normal(log, mask, plate, plate_base_pose_follower)
     if n_true is not None:
-        mask &= np.all(np.isfinite(n_true), axis=1)
-        if not np.any(mask):
-            raise ValueError(f"{log.stem}: no follow-phase tick with a known true normal")
+        _keep(mask, log, "a known true normal", np.all(np.isfinite(n_true), axis=1))
     plane = _plane_normal(ticks, desired, mask)
     t = scalar(ticks, COLUMNS["time"], "time")[mask]
     t = t - t[0]
@@ -355,6 +210,26 @@ def run_errors(
         config=run_config(log, plate_moved=plate is not None or _sim_experiment(log)),
         **_contact_measures(log, mask, t, n_est, tcp6),
     )
+
+
+def _follow_mask(log: LoadedLog) -> np.ndarray:
+    """The follow-phase ticks (every tick of a log without phases); ValueError if none."""
+    ticks = log.ticks
+    mask = np.ones(ticks.shape[0], dtype=bool)
+    if log.follow_phase is not None:
+        mask &= np.asarray(ticks["phase"]) == log.follow_phase
+        if not np.any(mask):
+            why = log.meta.get("message")
+            raise ValueError(f"{log.stem}: the run never reached the follow phase"
+                             + (f" ({why})" if isinstance(why, str) and why else ""))
+    return mask
+
+
+def _keep(mask: np.ndarray, log: LoadedLog, what: str, rows_ok: np.ndarray) -> None:
+    """``mask &= rows_ok`` in place; ValueError naming ``what`` if no tick remains."""
+    mask &= rows_ok
+    if not np.any(mask):
+        raise ValueError(f"{log.stem}: no follow-phase tick with {what}")
 
 
 def _contact_measures(log: LoadedLog, mask: np.ndarray, t: np.ndarray, n_est: np.ndarray,
