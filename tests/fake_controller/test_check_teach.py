@@ -118,6 +118,31 @@ def test_the_fake_is_the_configured_model(fake_robot) -> None:
     p = check(fake_robot.host)
     assert p.returncode == 1
     assert any("robot model" in x and "UR10" in x and "robot.model" in x for x in fails(p))
+    # moveJ through the real client: the joints end at the target and the controller's TCP
+    # pose is the UR10e's forward kinematics of them (not the UR5e's)
+    import rtde_control
+    import rtde_receive
+
+    from ur_surface.kinematics import URKinematics
+
+    rc = rtde_control.RTDEControlInterface(fake_robot.host)
+    rr = rtde_receive.RTDEReceiveInterface(fake_robot.host)
+    try:
+        q1 = np.array(rr.getActualQ()) + [0.2, -0.1, 0.15, 0.0, 0.1, 0.3]
+        assert rc.moveJ(q1.tolist(), 1.0, 2.0)
+        time.sleep(0.5)  # the servo settles on the last target
+        q = np.array(rr.getActualQ())
+        np.testing.assert_allclose(q, q1, atol=1e-3)
+        tcp = np.array(rr.getActualTCPPose())
+        for model, near in (("ur10e", True), ("ur5e", False)):
+            kin = URKinematics(model)
+            kin.set_tcp(np.array([0, 0, 0.1, 0, 0, 0]))  # the fake's installation TCP
+            gap = np.linalg.norm(kin.tcp_pose(q)[:3] - tcp[:3])
+            assert bool(gap < 1e-6) is near, (model, gap)
+    finally:
+        rc.stopScript()
+        rc.disconnect()
+        rr.disconnect()
 
 
 def test_teach_prints_a_start_pose_that_run_reaches_within_1_mm(fake_robot, tmp_path) -> None:
