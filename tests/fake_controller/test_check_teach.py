@@ -128,7 +128,7 @@ def test_the_fake_is_the_configured_model(fake_robot) -> None:
     rc = rtde_control.RTDEControlInterface(fake_robot.host)
     rr = rtde_receive.RTDEReceiveInterface(fake_robot.host)
     try:
-        q1 = np.array(rr.getActualQ()) + [0.2, -0.1, 0.15, 0.0, 0.1, 0.3]
+        q1 = np.array(rr.getActualQ()) + np.array([0.2, -0.1, 0.15, 0.0, 0.1, 0.3])
         assert rc.moveJ(q1.tolist(), 1.0, 2.0)
         time.sleep(0.5)  # the servo settles on the last target
         q = np.array(rr.getActualQ())
