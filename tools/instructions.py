@@ -1,19 +1,26 @@
 """Instructions per servo tick / per simulation step, counted by valgrind (noise-free).
 
-    /work/venv/bin/python tools/instructions.py [--what tick|sim] [--small N] [--large N]
+    python tools/instructions.py [--what tick|sim] [--estimator NAME] [--method markers|difference]
 
 Timings on this shared 2-core machine move by a factor of two with the other tenants; the
-number of instructions executed does not. This runs a workload twice under ``valgrind
---tool=callgrind`` (about 50x slower than native), at a small and a large size, and prints the
-difference divided by the extra ticks, so start-up and imports cancel out:
+number of instructions executed does not. The workload runs under ``valgrind --tool=callgrind``
+(about 50x slower than native):
 
 - ``tick``: :func:`tools.bench.time_tick` (the whole FOLLOW tick of ``run_session`` on the
-  bench's stand-in driver), ``--small`` / ``--large`` FOLLOW ticks (2000 / 6000);
+  bench's stand-in driver, the log writer thread running), ``--estimator`` as in
+  ``tools/bench.py``. With ``--method markers`` (the default when a C compiler and valgrind's
+  ``callgrind.h`` are there) a tiny helper library, compiled into a temporary directory and
+  loaded with ctypes, zeroes the counters at a FOLLOW tick (after ``--warmup`` ticks) and
+  dumps them ``--ticks`` ticks later, from the loop's ``on_tick`` hook: exactly the ticks,
+  every thread (the log writer's share included), nothing of start-up or of closing the log.
+  ``--method difference`` runs the workload twice (2000 and 6000 ticks) and divides the
+  difference by the extra ticks; that also counts what grows with the run's length outside
+  the ticks (closing the log compresses every row), so it reads higher;
 - ``sim``: :func:`ur_surface_sim.experiment.run_job` of the ``paper`` scenario with RGD (both
-  robots, the
-  plant, the plate script, both logs), ``--small`` / ``--large`` seconds of follow (1 / 3).
+  robots, the plant, the plate script, both logs), by the difference of 1 s and 3 s of follow.
 
-Needs ``valgrind`` on the PATH.
+Works on older checkouts too (it only needs ``tools/bench.py``'s ``time_tick`` and
+``ur_surface.loop.run_session``): run it from the checkout to compare.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -31,8 +39,43 @@ TICK = """
 import sys
 sys.path.insert(0, {tools!r})
 import bench
+if {estimator!r} is not None:
+    bench.TICK_ESTIMATOR[0] = {estimator!r}
 bench.time_tick({n})
 print("ticks", {n})
+"""
+
+TICK_MARKED = """
+import ctypes, sys
+sys.path.insert(0, {tools!r})
+import bench
+import ur_surface.loop as loop_package
+from ur_surface.loop import Phase
+if {estimator!r} is not None:
+    bench.TICK_ESTIMATOR[0] = {estimator!r}
+mark = ctypes.CDLL({lib!r})
+FOLLOW, WARM, TICKS = Phase.FOLLOW, {warmup}, {ticks}
+run_session = loop_package.run_session
+
+def marked_session(config, driver, *args, on_tick=None, **kwargs):
+    count = [0]
+
+    def hook(loop):
+        if on_tick is not None:
+            on_tick(loop)
+        if loop.phase == FOLLOW:
+            k = count[0]
+            count[0] = k + 1
+            if k == WARM:
+                mark.cg_zero()
+            elif k == WARM + TICKS:
+                mark.cg_dump(b"follow ticks")
+
+    return run_session(config, driver, *args, on_tick=hook, **kwargs)
+
+loop_package.run_session = marked_session
+bench.time_tick(WARM + TICKS + 10)
+print("ticks", TICKS)
 """
 
 SIM = """
@@ -44,13 +87,23 @@ with tempfile.TemporaryDirectory() as tmp:
 print("ticks", r.ticks)
 """
 
+MARKER_C = """
+#include <valgrind/callgrind.h>
+void cg_zero(void) { CALLGRIND_ZERO_STATS; }
+void cg_dump(const char *what) { CALLGRIND_DUMP_STATS_AT(what); }
+"""
+
+
+def _valgrind(code: str, out_file: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out_file}", "--dump-instr=no",
+         sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=False,
+    )
+
 
 def count(code: str) -> tuple[int, int]:
-    """(instructions, ticks) of running ``code`` under callgrind."""
-    proc = subprocess.run(
-        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
-         "-c", code], cwd=REPO, capture_output=True, text=True, check=False,
-    )
+    """(instructions, ticks) of running ``code`` under callgrind (the whole process)."""
+    proc = _valgrind(code, "/dev/null")
     m = re.search(r"Collected : (\d+)", proc.stderr)
     t = re.search(r"^ticks (\d+)", proc.stdout, re.MULTILINE)
     if proc.returncode != 0 or m is None or t is None:
@@ -58,25 +111,80 @@ def count(code: str) -> tuple[int, int]:
     return int(m.group(1)), int(t.group(1))
 
 
+def build_marker(directory: Path) -> Path | None:
+    """The helper library with the callgrind client requests (None: no compiler or header)."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return None
+    src, lib = directory / "cgmark.c", directory / "cgmark.so"
+    src.write_text(MARKER_C)
+    proc = subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(lib), str(src)],
+                          capture_output=True, text=True, check=False)
+    return lib if proc.returncode == 0 else None
+
+
+def count_marked(lib: Path, directory: Path, estimator: str | None, warmup: int,
+                 ticks: int) -> int:
+    """Instructions (every thread) of ``ticks`` FOLLOW ticks, between the two markers."""
+    code = TICK_MARKED.format(tools=str(REPO / "tools"), estimator=estimator, lib=str(lib),
+                              warmup=warmup, ticks=ticks)
+    out = directory / "callgrind.out"
+    proc = _valgrind(code, str(out))
+    trigger = re.compile(r"^desc: Trigger: Client Request: follow ticks$", re.MULTILINE)
+    dumps = [p for p in directory.glob("callgrind.out*")
+             if trigger.search(p.read_text(errors="replace")[:20000])]
+    if proc.returncode != 0 or len(dumps) != 1:
+        raise SystemExit(f"instructions: the run failed:\n{proc.stderr[-2000:]}")
+    text = dumps[0].read_text(errors="replace")
+    m = re.search(r"^(?:summary|totals): (\d+)", text, re.MULTILINE)
+    if m is None:
+        raise SystemExit(f"instructions: no totals in {dumps[0]}")
+    return int(m.group(1))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--what", choices=("tick", "sim"), default="tick")
-    ap.add_argument("--small", type=float, help="small size (tick: 2000 ticks, sim: 1 s)")
-    ap.add_argument("--large", type=float, help="large size (tick: 6000 ticks, sim: 3 s)")
+    ap.add_argument("--estimator", help="estimator of the tick (default: config/paper.yaml's)")
+    ap.add_argument("--method", choices=("markers", "difference"),
+                    help="tick: count between markers (default when a C compiler is there) "
+                    "or by the difference of two run lengths")
+    ap.add_argument("--ticks", type=int, default=3000, help="markers: FOLLOW ticks counted")
+    ap.add_argument("--warmup", type=int, default=500, help="markers: FOLLOW ticks before")
+    ap.add_argument("--small", type=float, help="difference: small size (2000 ticks / 1 s)")
+    ap.add_argument("--large", type=float, help="difference: large size (6000 ticks / 3 s)")
     args = ap.parse_args(argv)
     if shutil.which("valgrind") is None:
         raise SystemExit("instructions: valgrind is not installed")
+    if args.what == "tick" and args.method != "difference":
+        with tempfile.TemporaryDirectory(prefix="ur_surface_instr_") as tmp:
+            lib = build_marker(Path(tmp))
+            if lib is None and args.method == "markers":
+                raise SystemExit("instructions: cannot build the marker library (needs cc and "
+                                 "valgrind's callgrind.h); use --method difference")
+            if lib is not None:
+                total = count_marked(lib, Path(tmp), args.estimator, args.warmup, args.ticks)
+                print(f"{total / args.ticks / 1e3:.1f} k instructions per FOLLOW tick "
+                      f"(tools/bench.py's tick, {args.estimator or 'config estimator'}; "
+                      f"{args.ticks} ticks between markers, every thread: "
+                      f"{total / 1e9:.3f} G)")
+                return 0
+        print("instructions: no C compiler: counting by the difference of two runs")
     if args.what == "tick":
         small, large = int(args.small or 2000), int(args.large or 6000)
-        make = lambda n: TICK.format(tools=str(REPO / "tools"), n=n)  # noqa: E731
+
+        def make(n):
+            return TICK.format(tools=str(REPO / "tools"), n=n, estimator=args.estimator)
     else:
         small, large = args.small or 1.0, args.large or 3.0
-        make = lambda n: SIM.format(config=str(REPO / "config" / "paper.yaml"), n=n)  # noqa: E731
+
+        def make(n):
+            return SIM.format(config=str(REPO / "config" / "paper.yaml"), n=n)
     (i1, t1), (i2, t2) = count(make(small)), count(make(large))
     if t2 <= t1:
         raise SystemExit("instructions: the large run must have more ticks than the small one")
     per = (i2 - i1) / (t2 - t1)
-    unit = "FOLLOW tick (tools/bench.py's tick)" if args.what == "tick" else (
+    unit = "FOLLOW tick (tools/bench.py's tick, by difference)" if args.what == "tick" else (
         "2 ms step of the paper experiment (both robots)")
     print(f"{per / 1e3:.0f} k instructions per {unit}  "
           f"({i1 / 1e9:.2f} G for {t1} ticks, {i2 / 1e9:.2f} G for {t2} ticks)")

@@ -35,7 +35,7 @@ import numpy as np
 from ur_surface.admittance import Admittance, AdmittanceStatus
 from ur_surface.config.sections import ControllerConfig, EstimatorConfig
 from ur_surface.estimators import Estimator, UpdateStatus, make_estimator
-from ur_surface.feedforward import lead_position, tangent_plane_shift
+from ur_surface.feedforward import lead_point, tangent_plane_shift
 from ur_surface.geometry import (
     align_gain_matrix,
     align_z_quat_wxyz,
@@ -49,8 +49,10 @@ from ur_surface.geometry import (
 
 __all__ = ["AdaptiveAdmittanceController", "ControllerStatus", "continuous_rotvec"]
 
+# enum members as module constants (a module global is ~10 ns, ``Enum.MEMBER`` ~80 ns)
 _ADMITTANCE_OK = AdmittanceStatus.OK
 _UPDATE_OK = UpdateStatus.OK
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class ControllerStatus(enum.IntEnum):
@@ -65,6 +67,12 @@ class ControllerStatus(enum.IntEnum):
     def fault(self) -> bool:
         """True when the output pose must not be sent."""
         return self is ControllerStatus.ADMITTANCE_REFUSED
+
+
+_OK = ControllerStatus.OK
+_ESTIMATE_HELD = ControllerStatus.ESTIMATE_HELD
+_ESTIMATE_REFUSED = ControllerStatus.ESTIMATE_REFUSED
+_REFUSED = ControllerStatus.ADMITTANCE_REFUSED
 
 
 def continuous_rotvec(rotvec: np.ndarray, previous: np.ndarray) -> None:
@@ -209,11 +217,11 @@ class AdaptiveAdmittanceController:
         the others.
         """
         if not excited:
-            self.status = ControllerStatus.ESTIMATE_HELD
+            self.status = _ESTIMATE_HELD
             return self.estimator.normal
         n_hat = self.estimator.update(contact_velocity_base, dt, force_base)
         refused = self.estimator.status is not _UPDATE_OK
-        self.status = ControllerStatus.ESTIMATE_REFUSED if refused else ControllerStatus.OK
+        self.status = _ESTIMATE_REFUSED if refused else _OK
         return n_hat
 
     def align(self, R_ref_base: np.ndarray) -> None:
@@ -251,14 +259,14 @@ class AdaptiveAdmittanceController:
         plane at the compliant point. Call after :meth:`estimate` (uses ``n_hat``) and before
         :meth:`admit` (uses the admittance offset ``x_e`` of the last tick).
         """
-        shift = (0.0, 0.0, 0.0)
+        m = plane_normal_base.tolist()
+        shift = _ZERO3
         if tangent_plane:
-            n = tuple(self.estimator.normal.tolist())
-            shift = tangent_plane_shift(self.admittance._xs, n, plane_normal_base)
-        return lead_position(
-            position_d_base, velocity_d_base, acceleration_d_base, lead, plane_normal_base,
-            out, shift,
-        )
+            shift = tangent_plane_shift(self.admittance._xs, self.estimator.normal.tolist(), m)
+        out[0], out[1], out[2] = lead_point(
+            position_d_base.tolist(), velocity_d_base.tolist(), acceleration_d_base.tolist(),
+            lead, m, shift)
+        return out
 
     def admit(
         self,
@@ -288,8 +296,8 @@ class AdaptiveAdmittanceController:
             nx, ny, nz, self._position_gains, self._orientation_gains, dt,
         )
         if status is not _ADMITTANCE_OK:
-            self.status = ControllerStatus.ADMITTANCE_REFUSED
-            return self.status
+            self.status = _REFUSED
+            return _REFUSED
         ref = position_d_base if position_ref_base is None else position_ref_base
         q_d = self.q_d_wxyz
         out[0], out[1], out[2], q_c = adm.compliant_pose_floats(*ref.tolist(), q_d)

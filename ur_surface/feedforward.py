@@ -44,6 +44,7 @@ __all__ = [
     "GAIN_LAG_FACTOR",
     "LAG_ORDER",
     "PathFeedForward",
+    "lead_point",
     "lead_position",
     "lead_rotation",
     "lead_scale",
@@ -57,6 +58,8 @@ __all__ = [
 GAIN_LAG_FACTOR = 2.0
 #: the servo model's number of equal first-order stages (``G(s) = 1 / (1 + s T/N)^N``)
 LAG_ORDER = 2
+
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 def servo_lag_time(lookahead_time: float, gain: float) -> float:
@@ -105,20 +108,24 @@ def lead_position(
     projection: nothing of the estimate or the measurement enters it); ``shift`` (3,) [m] the
     tangent-plane move of :func:`tangent_plane_shift`, added as is.
     """
-    px, py, pz = p_d.tolist()
-    vx, vy, vz = v_d.tolist()
-    ax, ay, az = a_d.tolist()
-    mx, my, mz = m.tolist()
+    out[0], out[1], out[2] = lead_point(
+        p_d.tolist(), v_d.tolist(), a_d.tolist(), lead, m.tolist(), shift)
+    return out
+
+
+def lead_point(p_d, v_d, a_d, lead: float, m, shift) -> tuple[float, float, float]:
+    """:func:`lead_position` on float triples (lists or tuples), returning the point."""
+    px, py, pz = p_d
+    vx, vy, vz = v_d
+    ax, ay, az = a_d
+    mx, my, mz = m
     c = 0.25 * lead * lead
     dx = lead * vx + c * ax
     dy = lead * vy + c * ay
     dz = lead * vz + c * az
     dm = dx * mx + dy * my + dz * mz
     sx, sy, sz = shift
-    out[0] = px + dx - dm * mx + sx
-    out[1] = py + dy - dm * my + sy
-    out[2] = pz + dz - dm * mz + sz
-    return out
+    return px + dx - dm * mx + sx, py + dy - dm * my + sy, pz + dz - dm * mz + sz
 
 
 def tangent_plane_shift(
@@ -133,13 +140,14 @@ def tangent_plane_shift(
     point ``x_d + b m`` (same projection into the path plane as ``x_d``) lies on the plane
     through it with normal ``n`` when ``b = (x_e . n) / (m . n)``. Returns the tangential part
     ``(I - n n^T) b m`` (3,): the reference's component along ``n`` is left alone (the force
-    loop owns it). Zero when ``|m . n| < min_cos`` (estimate far from the path plane).
+    loop owns it). Zero when ``|m . n| < min_cos`` (estimate far from the path plane). ``m``
+    (3,): an array, or floats (a list or tuple).
     """
-    mx, my, mz = m.tolist()
+    mx, my, mz = m.tolist() if type(m) is np.ndarray else m
     nx, ny, nz = n
     mn = mx * nx + my * ny + mz * nz
     if abs(mn) < min_cos:
-        return 0.0, 0.0, 0.0
+        return _ZERO3
     b = (x_e[0] * nx + x_e[1] * ny + x_e[2] * nz) / mn
     return b * (mx - mn * nx), b * (my - mn * ny), b * (mz - mn * nz)
 
@@ -198,6 +206,7 @@ class PathFeedForward:
         self.tangent_plane = bool(tangent_plane)
         self.t_end = float(t_end)
         self.active = self.lead_time > 0.0 or self.tangent_plane
+        self._ramped = self.ramp > 0.0  # (ramp <= 0: lead_scale is 0 at t_end itself)
         self._v, self._a = np.zeros(3), np.zeros(3)
         self._w, self._wd = np.zeros(3), np.zeros(3)
         self._p_ref = np.zeros(3)
@@ -226,12 +235,17 @@ class PathFeedForward:
         """
         if not self.active:
             return R_d, None
-        lead = self.lead_time * lead_scale(t_path, self.t_end, self.ramp)
-        path.sample_rates(t_path, self._v, self._a, self._w, self._wd)
+        t_end, ramp = self.t_end, self.ramp
+        if self._ramped and ramp <= t_path and ramp <= t_end - t_path:
+            lead = self.lead_time  # between the ramps lead_scale is 1.0 exactly
+        else:
+            lead = self.lead_time * lead_scale(t_path, t_end, ramp)
+        v, a = self._v, self._a
+        path.sample_rates(t_path, v, a, self._w, self._wd)
         R_ref = R_d
         if path.rotates:
             R_ref = lead_rotation(R_d, self._w, self._wd, lead, self._R_ref)
         p_ref = controller.lead_reference(
-            p_d, self._v, self._a, lead, path.plane_normal_base, self.tangent_plane, self._p_ref
+            p_d, v, a, lead, path.plane_normal_base, self.tangent_plane, self._p_ref
         )
         return R_ref, p_ref

@@ -104,6 +104,9 @@ class CirclePath:
         self._R0 = np.eye(3)
         self.plane_normal_base = np.array([0.0, 0.0, 1.0])
         self._axes = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # x0, y0 as floats (per tick)
+        self._p0_floats = (0.0, 0.0, 0.0)
+        # (t, cos, sin) of the last phase: sample_rates at sample's t reuses them
+        self._last = (math.nan, 1.0, 0.0)
 
     def reset(self, start_pose_base: np.ndarray) -> None:
         """Anchor the path at ``start_pose_base`` (6,), the contact pose, base frame."""
@@ -114,17 +117,30 @@ class CirclePath:
         self._y0[:] = self._R0[:, 1]
         self.plane_normal_base[:] = -self._R0[:, 2]
         self._axes = (tuple(self._x0.tolist()), tuple(self._y0.tolist()))
+        self._p0_floats = tuple(self._p0.tolist())
+        self._last = (math.nan, 1.0, 0.0)
 
     def sample(self, t: float, position_out: np.ndarray, R_out: np.ndarray) -> None:
         """Write the desired position (3,) [m] and orientation (3, 3) at path time ``t`` [s]."""
+        cos_th, sin_th = self._cos_sin(t)
+        a = self._r * (cos_th - 1.0)
+        b = self._r * self._dir * sin_th
+        p0, p1, p2 = self._p0_floats
+        (x0, x1, x2), (y0, y1, y2) = self._axes
+        position_out[0] = p0 + a * x0 + b * y0
+        position_out[1] = p1 + a * x1 + b * y1
+        position_out[2] = p2 + a * x2 + b * y2
+        R_out[...] = self._R0
+
+    def _cos_sin(self, t: float) -> tuple[float, float]:
+        """Cosine and sine of the phase at ``t`` (kept for the next call at the same ``t``)."""
+        last = self._last
+        if last[0] == t:
+            return last[1], last[2]
         th = _smooth_phase(t, self._omega, self._ramp)
-        a = self._r * (math.cos(th) - 1.0)
-        b = self._r * self._dir * math.sin(th)
-        p0, x0, y0 = self._p0, self._x0, self._y0
-        position_out[0] = p0[0] + a * x0[0] + b * y0[0]
-        position_out[1] = p0[1] + a * x0[1] + b * y0[1]
-        position_out[2] = p0[2] + a * x0[2] + b * y0[2]
-        R_out[:] = self._R0
+        cos_th, sin_th = math.cos(th), math.sin(th)
+        self._last = (t, cos_th, sin_th)
+        return cos_th, sin_th
 
     def sample_rates(
         self,
@@ -137,9 +153,9 @@ class CirclePath:
         """Velocity (3,) [m/s], acceleration (3,) [m/s^2] of :meth:`sample`'s position, and the
         orientation's angular velocity and acceleration (3,) (zero: held), base frame.
         """
-        th = _smooth_phase(t, self._omega, self._ramp)
+        cos_th, sin_th = self._cos_sin(t)
         w, wd = _smooth_phase_rates(t, self._omega, self._ramp)
-        c, s = self._r * math.cos(th), self._r * math.sin(th)
+        c, s = self._r * cos_th, self._r * sin_th
         ta, tb = -s, self._dir * c  # d/dth of (a, b)
         na, nb = -c, -self._dir * s  # d2/dth2 of (a, b)
         (x0, x1, x2), (y0, y1, y2) = self._axes

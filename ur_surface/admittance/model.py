@@ -29,6 +29,8 @@ class AdmittanceStatus(enum.IntEnum):
 
 
 
+_OK = AdmittanceStatus.OK  # a module global: ``AdmittanceStatus.OK`` costs ~80 ns a tick
+
 _ALIGNED_INPUT_ERROR = (
     "Admittance.step_aligned: wrench_error_base must be a (6,) ndarray, n_base a non-zero (3,) "
     "ndarray and each gain set six numbers"
@@ -322,8 +324,8 @@ class Admittance:
         inv = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
         self._qs = (qx * inv, qy * inv, qz * inv, qw * inv)
         self._ws = (w1x, w1y, w1z)
-        self._status = AdmittanceStatus.OK
-        return self._status
+        self._status = _OK
+        return _OK
 
     # --- output -----------------------------------------------------------------------------
     def compliant_pose(

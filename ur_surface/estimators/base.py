@@ -69,6 +69,9 @@ class UpdateStatus(enum.IntEnum):
         return self >= UpdateStatus.BAD_SHAPE
 
 
+_OK = UpdateStatus.OK  # a module global: ``UpdateStatus.OK`` costs ~80 ns per look-up
+
+
 class Estimator(ABC):
     """Base class: validation, hemisphere-keeping exponential step, state, registry metadata.
 
@@ -185,7 +188,7 @@ class Estimator(ABC):
         else:
             tx, ty, tz = self._advance(vx, vy, vz, s2, dt)
         self._apply_step(tx, ty, tz)
-        self._status = UpdateStatus.OK
+        self._status = _OK
         return self._view
 
     def _check_force(self, force_base: object) -> UpdateStatus | None:

@@ -43,6 +43,9 @@ from ur_surface.safety import (
 
 __all__ = ["ServoLoop", "TickHook"]
 
+_FOLLOW = Phase.FOLLOW  # enum members as module constants (see ur_surface.loop.steps)
+_ADMITTANCE_REFUSED = ControllerStatus.ADMITTANCE_REFUSED
+
 TickHook = Callable[["ServoLoop"], None]
 
 
@@ -289,7 +292,8 @@ class ServoLoop(TickSteps):
         ctrl = self.controller
         self._t_start = self.driver.init_period()  # begin the period
         code = self._read()  # read -> guard sample
-        if not code and self.phase == Phase.FOLLOW:
+        following = self.phase is _FOLLOW
+        if not code and following:
             code = self._check_speed_scaling()
         if not code:
             state, wrench, dt = self.state, self.wrench_ext_base, self.dt
@@ -304,18 +308,18 @@ class ServoLoop(TickSteps):
             if self._standstill_estimator:
                 excited = True
             else:
-                excited = self.estimator_guard.check(v_c) and self.phase == Phase.FOLLOW
+                excited = self.estimator_guard.check(v_c) and following
             ctrl.estimate(v_c, dt, excited, self.force_ext_base)
             self.path.sample(t_path, self._p_d, self._R_path)
             R_ref, p_ref = self._R_path, None
-            if self.phase == Phase.FOLLOW:  # the lead ahead of servoL's lag
+            if following:  # the lead ahead of servoL's lag
                 R_ref, p_ref = self.feedforward.reference(
                     self.path, ctrl, t_path, self._p_d, self._R_path)
             ctrl.align(R_ref)  # Alg. 1 (z to -n_hat) and Alg. 2 (Mp..Ko)
             status = ctrl.admit(
                 self._p_d, wrench, f_desired, dt, self.compliant_pose_base, p_ref
             )  # eq. 16 + ref. [21]
-            if not code and status is ControllerStatus.ADMITTANCE_REFUSED:
+            if not code and status is _ADMITTANCE_REFUSED:
                 code = LoopFault.CONTROLLER
             code = code or self._check_contact(self.force_monitor.normal_force)
             code = code or self._send(self.compliant_pose_base)  # limits -> servo_l -> watchdog

@@ -24,6 +24,12 @@ __all__ = ["SPEED_SCALING_FULL", "TickSteps"]
 #: speed_scaling at or above this counts as full speed (the controller reports 1.0 exactly)
 SPEED_SCALING_FULL = 0.999
 
+# enum members as module constants: ``Phase.FOLLOW`` is a class attribute look-up through the
+# enum's metaclass (~80 ns on CPython 3.11), a module global ~10 ns; the tick uses a dozen
+_NONE = FaultCode.NONE
+_APPROACH = Phase.APPROACH
+_RETRACT = Phase.RETRACT
+
 
 class TickSteps:
     """read -> robot status -> guard sample; limits -> servo_l -> watchdog; log; end period."""
@@ -58,6 +64,7 @@ class TickSteps:
         )
         self._i_timing = (i["dt"], i["compute_us"], i["period_us"], i["deadline_miss"])
         self._i_excitation = i["excitation"]
+        self._truth_in_row = True  #: normal_true may hold a value (NaN it when none is read)
         self._i_speed_scaling = i["speed_scaling"]
 
     def _begin_period(self) -> None:
@@ -75,7 +82,7 @@ class TickSteps:
         raw, state = self.raw, self.state
         code = check_robot_status(raw) or self.guard.check(raw, state)
         if self._force_sign == 1.0:  # x * 1.0 == x: a copy is the same
-            self.wrench_ext_base[:] = state.tcp_force_base
+            self.wrench_ext_base[...] = state.tcp_force_base  # [...]: no slice object
         else:
             np.multiply(state.tcp_force_base, self._force_sign, out=self.wrench_ext_base)
         ts = state.timestamp
@@ -93,25 +100,25 @@ class TickSteps:
         """
         s = self.state.speed_scaling
         if s >= SPEED_SCALING_FULL:
-            return FaultCode.NONE
+            return _NONE
         if self._speed_scaling_fault:
             self.fault_detail = f"speed_scaling {s:.2f}"
             return FaultCode.SPEED_SCALED
         if not self.speed_scaled_ticks:
             self.speed_scaled_first = (self.state.timestamp, s)
         self.speed_scaled_ticks += 1
-        return FaultCode.NONE
+        return _NONE
 
     def _check_contact(self, normal_force: float) -> int:
         if self._contact_low_max <= 0:
-            return FaultCode.NONE
+            return _NONE
         if normal_force < self._contact_low_force:
             self._contact_low_ticks += 1
             if self._contact_low_ticks >= self._contact_low_max:
                 return LoopFault.CONTACT_LOST
         else:
             self._contact_low_ticks = 0
-        return FaultCode.NONE
+        return _NONE
 
     def _send(self, target_pose_base: np.ndarray) -> int:
         """Limits -> servo_l -> kick watchdog."""
@@ -129,7 +136,7 @@ class TickSteps:
             return FaultCode.CONNECTION_LOST
         except DriverError:
             return FaultCode.SERVO_REJECTED
-        return FaultCode.NONE
+        return _NONE
 
     def _log(self, code: int) -> int:
         """Copy this tick's scalars into the staging row and commit it (no I/O).
@@ -147,13 +154,16 @@ class TickSteps:
         r[i_est] = estimator.status
         r[i_backoff] = self.backoff.active
         r[self._i_speed_scaling] = self.state.speed_scaling
-        if phase != Phase.APPROACH:
-            self.normal_est[:] = ctrl.normal
+        if phase != _APPROACH:
+            self.normal_est[...] = estimator.normal
             r[self._i_excitation] = estimator.excitation
-            if phase != Phase.RETRACT:
-                self.desired_pose_base[:] = ctrl.desired_pose_base
-        if not self.driver.read_truth(self.normal_true):
-            self.normal_true[:] = math.nan
+            if phase != _RETRACT:
+                self.desired_pose_base[...] = ctrl.desired_pose_base
+        if self.driver.read_truth(self.normal_true):
+            self._truth_in_row = True
+        elif self._truth_in_row:  # a real arm: NaN once, not rewritten every tick
+            self.normal_true[...] = math.nan
+            self._truth_in_row = False
         i_dt, i_compute, i_period, i_miss = self._i_timing
         r[i_dt] = self.dt
         t_sent, t_start = self._t_sent, self._t_start
@@ -186,4 +196,4 @@ class TickSteps:
         if self.on_tick is not None:
             self.on_tick(self)
         self.driver.wait_period()
-        return FaultCode.NONE
+        return _NONE

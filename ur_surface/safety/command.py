@@ -22,6 +22,8 @@ from ur_surface.safety.limits import LimitsConfig
 
 __all__ = ["CommandLimiter", "OverrunCounter"]
 
+_NONE = FaultCode.NONE  # a module global: ``FaultCode.NONE`` costs ~80 ns per look-up
+
 
 class CommandLimiter:
     """Clamp each servoL target and check it against the workspace, deviation and tilt limits.
@@ -105,7 +107,7 @@ class CommandLimiter:
             v = float(pose_base[i])
             if not (self._lo[i] <= v <= self._hi[i]):  # False for NaN too
                 return FaultCode.WORKSPACE
-        return FaultCode.NONE
+        return _NONE
 
     def limit(self, target_pose_base: np.ndarray, actual_pose_base: np.ndarray,
               out: np.ndarray, actual_quat: tuple | None = None) -> FaultCode:
@@ -154,11 +156,11 @@ class CommandLimiter:
             )  # the equivalent closest to the target's own: no flip near pi
             self._clamped = True
         t[0], t[1], t[2] = pos
-        out[:] = t
-        last[:] = out
+        out[...] = t  # [...]: no slice object (half the cost of [:] on a (6,) array)
+        last[...] = out
         self._last_xyz = pos
         self._q_last = q_out
-        return FaultCode.NONE
+        return _NONE
 
     def _check(self, pos, q_out, a, q_actual, lim: LimitsConfig) -> FaultCode:
         (lx, ly, lz), (hx, hy, hz) = self._lo, self._hi
@@ -180,7 +182,7 @@ class CommandLimiter:
         c = self._cos_tilt
         if not (cx * sx + cy * sy + cz * sz >= c and zx * sx + zy * sy + zz * sz >= c):
             return FaultCode.TILT
-        return FaultCode.NONE
+        return _NONE
 
 
 #: longest rotation vector accepted in a target [rad]: UR and scipy give at most pi; our own
@@ -211,9 +213,9 @@ class OverrunCounter:
         """Count one tick (``missed``: its deadline was missed); the fault, if any."""
         if not missed:
             self.consecutive = 0
-            return FaultCode.NONE
+            return _NONE
         self.consecutive += 1
         self.total += 1
         if self.consecutive >= self._max:
             return FaultCode.DEADLINE_OVERRUNS
-        return FaultCode.NONE
+        return _NONE

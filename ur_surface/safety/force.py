@@ -15,6 +15,8 @@ from ur_surface.safety.limits import LimitsConfig
 
 __all__ = ["ForceBackoff", "ForceMonitor"]
 
+_NONE = FaultCode.NONE  # a module global: ``FaultCode.NONE`` costs ~80 ns per look-up
+
 
 class ForceMonitor:
     """Soft and hard limits on the contact force magnitude ``|wrench_ext_base[:3]|`` [N].
@@ -45,7 +47,7 @@ class ForceMonitor:
             return FaultCode.NONFINITE_FORCE, False
         if norm >= self._hard:
             return FaultCode.FORCE_HARD_LIMIT, True
-        return FaultCode.NONE, norm > self._soft
+        return _NONE, norm > self._soft
 
 
 class ForceBackoff:

@@ -35,6 +35,8 @@ _SAFETY_FAULT_BITS = int(SafetyBit.VIOLATION | SafetyBit.FAULT | SafetyBit.STOPP
 _RUNNING = int(RobotMode.RUNNING)
 _PLAYING = int(RuntimeState.PLAYING)
 _PROGRAM_RUNNING = int(RobotStatusBit.PROGRAM_RUNNING)
+# enum members as module constants (a module global is ~10 ns, ``FaultCode.NONE`` ~80 ns)
+_NONE = FaultCode.NONE
 
 
 def check_robot_status(state: RobotState) -> FaultCode:
@@ -58,7 +60,7 @@ def check_robot_status(state: RobotState) -> FaultCode:
         return FaultCode.ROBOT_NOT_RUNNING
     if state.runtime_state != _PLAYING or not (state.robot_status_bits & _PROGRAM_RUNNING):
         return FaultCode.PROGRAM_STOPPED
-    return FaultCode.NONE
+    return _NONE
 
 
 # --- input guard ----------------------------------------------------------------------------
@@ -104,10 +106,10 @@ class SampleGuard:
         self._quat_new = self._quat  # orientation of the sample being checked (by _spike)
         self._held = False
         self._hold_count = 0
-        self._hold_reason = FaultCode.NONE
+        self._hold_reason = _NONE
         self._stale_count = 0
         self._frozen_count = 0
-        self._fault = FaultCode.NONE
+        self._fault = _NONE
         self._n_held_total = 0
 
     @property
@@ -138,7 +140,7 @@ class SampleGuard:
         """
         self._held = False
         self._hold_count = 0
-        self._hold_reason = FaultCode.NONE
+        self._hold_reason = _NONE
         self._stale_count = 0
         self._frozen_count = 0
         self._n_held_total = 0
@@ -166,11 +168,11 @@ class SampleGuard:
                 return reason
             self._held = False
             self._hold_count = 0
-            self._hold_reason = FaultCode.NONE
+            self._hold_reason = _NONE
             self._accept(f, v, p, q, qd, ts, self._quat_new)
             if valid_out is not raw:
                 valid_out.copy_from(raw)
-            return FaultCode.NONE
+            return _NONE
         self._hold_reason = reason
         self._hold_into(raw, valid_out)
         self._hold_count += 1
@@ -184,7 +186,7 @@ class SampleGuard:
             if code:
                 self._fault = code
                 return code
-        return FaultCode.NONE
+        return _NONE
 
     # steps ------------------------------------------------------------------------------
     def _accept(self, f, v, p, q, qd, ts, quat=None) -> None:
@@ -242,31 +244,31 @@ class SampleGuard:
         self._quat_new = q_new = _quat_from_rotvec(p)  # kept for _accept
         if not quat_wxyz_angle(self._quat, q_new) <= self._lim.spike_rotation:
             return FaultCode.SPIKE_POSE
-        return FaultCode.NONE
+        return _NONE
 
     def _frozen(self, f) -> FaultCode:
         # a good sample with an advancing timestamp whose force equals the last valid one
         # exactly; reset by any change
         if f != self._f:
             self._frozen_count = 0
-            return FaultCode.NONE
+            return _NONE
         self._frozen_count += 1
         n = self._lim.frozen_force_ticks
         if n and self._frozen_count >= n:
             return FaultCode.FROZEN_FORCE
-        return FaultCode.NONE
+        return _NONE
 
     def _timestamp(self, ts: float) -> FaultCode:
         last = self._ts
         if ts > last:
             self._stale_count = 0
-            return FaultCode.NONE
+            return _NONE
         if ts < last:
             return FaultCode.TIMESTAMP_BACKWARDS
         self._stale_count += 1
         if self._stale_count >= self._lim.stale_timestamp_ticks:
             return FaultCode.STALE_TIMESTAMP
-        return FaultCode.NONE
+        return _NONE
 
 
 def _lists(s: RobotState):
@@ -278,7 +280,7 @@ def _nonfinite(f, v, p, q, qd, ts) -> FaultCode:
     # a sum is NaN/inf iff an element is (or finite elements overflow past 1e308: also bad);
     # one sum of everything first (the usual case), then which one
     if math.isfinite(sum(f) + sum(v) + sum(p) + sum(q) + sum(qd) + ts):
-        return FaultCode.NONE
+        return _NONE
     if not math.isfinite(sum(f)):
         return FaultCode.NONFINITE_FORCE
     if not math.isfinite(sum(v)):
@@ -289,7 +291,7 @@ def _nonfinite(f, v, p, q, qd, ts) -> FaultCode:
         return FaultCode.NONFINITE_JOINTS
     if not math.isfinite(ts):
         return FaultCode.NONFINITE_TIMESTAMP
-    return FaultCode.NONE  # each part is finite; only their total overflowed
+    return _NONE  # each part is finite; only their total overflowed
 
 
 # --- estimator guard ------------------------------------------------------------------------
