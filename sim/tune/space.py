@@ -1,4 +1,4 @@
-"""The search space of ``ur-surface tune``: ``--param KEY=LOW:HIGH[:log]`` and the overlay.
+"""The search space of ``ur-surface tune``: ``--param KEY=LOW:HIGH[:log|lin]``, the overlay.
 
 A key is an estimator parameter (``gamma``, ``v_min``: the tuned estimator's own table) or any
 dotted config key (``controller.position.d_contact``). Every value a trial tries becomes a
@@ -7,10 +7,11 @@ dotted config key (``controller.position.d_contact``). Every value a trial tries
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
+
+from ur_surface.ranges import parse_range
 
 __all__ = ["Param", "overlay", "parse_param"]
 
@@ -38,24 +39,12 @@ class Param:
 
 
 def parse_param(text: str) -> Param:
-    """Parse ``KEY=LOW:HIGH[:log]``; raises ValueError saying what is expected."""
-    expect = "expected KEY=LOW:HIGH[:log], e.g. gamma=1:1000:log"
-    if "=" not in text:
-        raise ValueError(f"--param {text!r}: {expect}")
-    key, spec = (s.strip() for s in text.split("=", 1))
-    parts = spec.split(":")
-    if not key or len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] not in ("log", "lin")):
-        raise ValueError(f"--param {text!r}: {expect}")
-    try:
-        low, high = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise ValueError(f"--param {text!r}: {expect}") from None
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise ValueError(f"--param {text!r}: LOW and HIGH must be finite with LOW < HIGH")
-    log = len(parts) == 3 and parts[2] == "log"
-    if log and low <= 0.0:
-        raise ValueError(f"--param {text!r}: a log range needs LOW > 0")
-    return Param(key, low, high, log)
+    """Parse ``KEY=LOW:HIGH[:log|lin]`` (linear unless ``log``); ValueError says what is expected.
+
+    The syntax is :func:`ur_surface.ranges.parse_range`'s, shared with ``replay --sweep``.
+    """
+    r = parse_range(text, "--param", default_log=False, example="gamma=1:1000:log")
+    return Param(r.key, r.low, r.high, r.log)
 
 
 def overlay(estimator: str, params: Iterable[Param], values: Mapping[str, float]) -> dict:

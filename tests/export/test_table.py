@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -62,3 +63,22 @@ def test_unknown_values_stay_nan_in_csv(faulted_log_path, tmp_path):
     assert len(body) == 10
     j = header.split(",").index("normal_true_0")
     assert all(line.split(",")[j] == "nan" for line in body)
+
+
+def test_csv_without_pyarrow_has_the_same_values(mock_log_path, tmp_path, monkeypatch):
+    # the standard-library writer (no export extra) and pyarrow's write the same table
+    log = load_log(mock_log_path)
+    fast, slow = tmp_path / "fast.csv", tmp_path / "slow.csv"
+    write_csv(log, fast)
+    monkeypatch.setitem(sys.modules, "pyarrow.csv", None)  # import fails: the fallback
+    write_csv(log, slow)
+    with open(fast, newline="") as a, open(slow, newline="") as b:
+        rows_a, rows_b = list(csv.reader(a)), list(csv.reader(b))
+    assert rows_a[0] == rows_b[0] == list(log.ticks.dtype.names)
+    assert len(rows_a) == len(rows_b) == len(log.ticks) + 1
+    as_float = {"True": 1.0, "False": 0.0}
+    for ra, rb in zip(rows_a[1:], rows_b[1:], strict=True):
+        va = np.array([as_float.get(v, v) for v in ra], dtype=float)
+        vb = np.array([as_float.get(v, v) for v in rb], dtype=float)
+        np.testing.assert_array_equal(va, vb)  # NaN equal to NaN
+        assert [v in as_float for v in ra] == [v in as_float for v in rb]

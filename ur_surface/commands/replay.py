@@ -27,7 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override a gain of the logged config, e.g. "
                         "--set estimator.rgd.gamma=300 (repeatable)")
-    parser.add_argument("--sweep", action="append", default=[], metavar="KEY=LOW:HIGH[:log][:N]",
+    parser.add_argument("--sweep", action="append", default=[],
+                        metavar="KEY=LOW:HIGH[:log|lin][:N]",
                         help="replay each estimator at N values of one parameter, e.g. "
                         "gamma=0.1:1000:log:20 (repeatable)")
     parser.add_argument("--out", default=None, metavar="DIR",

@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a = parser.add_argument
     a("--config", default=None, metavar="FILE", help="your config (default: built-in defaults)")
     a("--estimator", required=True, metavar="NAME", help="estimator to tune (rgd, rgd-n, ...)")
-    a("--param", dest="params", action="append", required=True, metavar="KEY=LOW:HIGH[:log]",
+    a("--param", dest="params", action="append", required=True, metavar="KEY=LOW:HIGH[:log|lin]",
       help="searched parameter: the estimator's own (gamma) or a dotted config key "
       "(controller.position.d_contact); repeatable")
     a("--trials", type=int, default=30, metavar="N",

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ur_surface.estimators import Estimator, UpdateStatus, make_estimator
+from ur_surface.ranges import parse_range
 from ur_surface.replay.samples import LogSamples, logged_config
 
 __all__ = ["ReplayResult", "Sweep", "build", "parse_sweep", "replay", "summarize", "sweep"]
@@ -158,26 +159,14 @@ class Sweep:
 
 
 def parse_sweep(text: str) -> Sweep:
-    """Parse ``gamma=0.1:1000:log:20``; raises ValueError with what is expected."""
-    expect = "expected KEY=LOW:HIGH[:log|lin][:N], e.g. gamma=0.1:1000:log:20"
-    if "=" not in text:
-        raise ValueError(f"--sweep {text!r}: {expect}")
-    key, spec = (s.strip() for s in text.split("=", 1))
-    parts = spec.split(":")
-    try:
-        lo, hi = float(parts[0]), float(parts[1])
-        scale = parts[2] if len(parts) > 2 else "log"
-        count = int(parts[3]) if len(parts) > 3 else 20
-    except (IndexError, ValueError):
-        raise ValueError(f"--sweep {text!r}: {expect}") from None
-    if not key or scale not in ("log", "lin") or len(parts) > 4 or count < 2:
-        raise ValueError(f"--sweep {text!r}: {expect}")
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-        raise ValueError(f"--sweep {text!r}: LOW and HIGH must be finite with LOW < HIGH")
-    if scale == "log" and lo <= 0.0:
-        raise ValueError(f"--sweep {text!r}: a log sweep needs LOW > 0")
-    grid = np.geomspace(lo, hi, count) if scale == "log" else np.linspace(lo, hi, count)
-    return Sweep(key, tuple(float(x) for x in grid), scale == "log")
+    """Parse ``gamma=0.1:1000:log:20``; raises ValueError with what is expected.
+
+    The syntax is :func:`ur_surface.ranges.parse_range`'s (here log and 20 values unless
+    given), shared with ``tune --param``.
+    """
+    r = parse_range(text, "--sweep", default_log=True, default_count=20,
+                    example="gamma=0.1:1000:log:20")
+    return Sweep(r.key, r.grid(), r.log)
 
 
 def sweep(samples: LogSamples, name: str, spec: Sweep, overrides: Sequence[str] = ()
