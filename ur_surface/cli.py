@@ -6,9 +6,10 @@ Exit codes (documented in the README):
   2  bad configuration or command line -- nothing was connected
   3  connection to the robot failed or was lost
   130 interrupted (SIGINT), 143 terminated (SIGTERM) -- the arm was stopped
-  141 standard output closed early (``ur-surface report LOG | head``): a quiet exit, with the
-      status a shell gives a Unix tool that SIGPIPE ended (128 + 13); the command's own way
-      out (arm stopped, log complete) has run
+  141 standard output closed early (``ur-surface report LOG | head``): a quiet exit
+
+141 is the status a shell gives a Unix tool that SIGPIPE ended (128 + 13); the command's own
+way out (arm stopped, log complete) has run before it.
 """
 
 from __future__ import annotations
