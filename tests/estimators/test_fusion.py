@@ -99,6 +99,20 @@ def test_standstill_converges_within_one_second_from_ten_degrees():
     assert est.excitation == pytest.approx(F_N, rel=0.1)
 
 
+def test_a_dip_of_the_normal_force_does_not_throw_the_estimate():
+    # a 1 N lateral force error (a payload leak) turns the force direction by 1 N / f_n: 5.7 deg
+    # at 10 N, 27 deg in a dip to 2 N (a ringing force loop); the dip is not followed
+    steps = 1500
+    f_n = np.full(steps, F_N)
+    f_n[1000:1150] = 2.0  # 0.3 s
+    vs = np.zeros((steps, 3))
+    fs = f_n[:, None] * N_TRUE + 1.0 * T1
+    errors = run(fusion(n0=N_TRUE), vs, fs, truth=N_TRUE)
+    before = errors[999]
+    assert before == pytest.approx(math.atan(1.0 / F_N), abs=0.01)
+    assert np.max(errors[1000:]) < before + math.radians(0.5)
+
+
 def test_hold_below_the_minimum_contact_force():
     est = fusion(force_min=1.0)
     before = est.normal.copy()

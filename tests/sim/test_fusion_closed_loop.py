@@ -94,3 +94,40 @@ def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
     code, message, ticks = run(tmp_path, "fusion", SPHERE, scenario="fast", duration=10.0)
     assert code == 0, message
     assert np.mean(angle_errors_deg(ticks)[1]) <= 1.5
+
+
+# --- each force error alone at three times its realistic level (config/paper.yaml) -----------
+
+#: (error, overrides turning it on at 3x, scenario); every other force error off
+THREE_TIMES = {
+    "anisotropic friction": (("sim.contact.friction_y=0.095",), "fast"),  # 30 % -> 90 %
+    "F/T bias drift": (("sim.ft.bias_drift=0.025",), "fast"),  # 0.5 -> 1.5 N/min
+    "payload error": (("sim.ft.payload_mass_error=0.3", "sim.ft.payload_cog_error=[0,0,0.03]"),
+                      "fast"),
+    "tool inertia": (("sim.ft.tool_mass=3.0", "estimator.fusion.tool_mass=2.7"), "fast"),
+    # 30 ms: at 0.5 Hz Table II's force loop itself loses contact whatever the estimator
+    "F/T low-pass": (("sim.ft.filter_time_constant=0.03",), "paper"),
+}
+#: the best velocity-only estimator per scenario (over the gain grids of the study): RGD with
+#: Table I's gain at 0.05 Hz (it barely adapts: the plate's tilt), rgd-n gamma 4 at 0.5 Hz
+BEST_VELOCITY_ONLY = {"paper": ("rgd", ()), "fast": ("rgd-n", ("estimator.rgd-n.gamma=4",))}
+
+
+def mean_error_deg(tmp_path, estimator, overrides, scenario, duration):
+    code, message, ticks = run(tmp_path, estimator, overrides, scenario, duration)
+    return code, message, float(np.mean(angle_errors_deg(ticks)[1]))
+
+
+@pytest.mark.parametrize("error", list(THREE_TIMES))
+def test_three_times_each_force_error_fusion_degrades_gracefully(tmp_path, error):
+    # fusion must complete and stay within 0.5 deg of the best velocity-only estimator, which
+    # the force errors reach only through the force loop (a faulted reference counts with the
+    # mean up to its fault)
+    on, scenario = THREE_TIMES[error]
+    keys = {o.split("=")[0] for o in on}
+    off = tuple(o for o in ERRORS_OFF if o.split("=")[0] not in keys)
+    ref_name, ref_gains = BEST_VELOCITY_ONLY[scenario]
+    code, message, fusion = mean_error_deg(tmp_path, "fusion", (*off, *on), scenario, 12.0)
+    assert code == 0, message
+    _, _, ref = mean_error_deg(tmp_path, ref_name, (*off, *on, *ref_gains), scenario, 12.0)
+    assert fusion <= ref + 0.5, (fusion, ref)

@@ -21,6 +21,9 @@ _ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inerti
 _MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
 _BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0.15 rad
 _BIAS_NOISE = 0.05  #: [rad] velocity-constraint noise at which the bias learns at half rate
+#: a normal force below _DIP_HI times its low-passed value weighs less, nothing below _DIP_LO
+_DIP_LO, _DIP_HI = 0.25, 0.6
+_DIP_INV = 1.0 / (_DIP_HI - _DIP_LO)
 _BIAS_FORCE = 0.6  #: [-] ... and only above this fraction of the low-passed normal force
 
 
@@ -32,7 +35,12 @@ class Fusion(Estimator):
 
     - normal force ``f_n = f . n``; contact confidence
       ``c = smoothstep((f_n - force_min) / force_band)`` (0 below ``force_min``: the estimate is
-      *held*, nothing moves; 1 from ``force_min + force_band`` on);
+      *held*, nothing moves; 1 from ``force_min + force_band`` on), times
+      ``smoothstep((f_n / f_lp - 0.25) / 0.35)`` (``f_lp``: ``f_n`` low-passed over
+      ``disagreement_time``): a dip of the normal force (a ringing force loop, a bounce) to
+      below 0.6 of its recent value weighs less and below 0.25 not at all, since any force
+      error ``b`` turns the force direction by ``b / f_n`` (the payload error's positive
+      feedback ``dm g / f_n`` runs away in a dip); the prediction (below) goes on;
     - slip in the *estimated* tangent plane, ``v_t = P_n v = v - (n . v) n``, and its
       regularised direction ``u = v_t / sqrt(|v_t|^2 + slip_speed^2)`` (fades to 0 at
       standstill). The raw ``v`` is not used as the slip: on a moving surface it also carries
@@ -236,7 +244,7 @@ class Fusion(Estimator):
         # shape operator W (symmetric, base axes) [1/m]: w00 w01 w02 w11 w12 w22
         self._w = (0.0,) * 6
         self._bx = self._by = self._bz = 0.0  # learned force bias [N], base axes
-        self._fn_lp = 0.0  # low-passed normal force while sliding [N]
+        self._fn_lp = 0.0  # normal force low-passed over disagreement_time [N]
 
     def _advance(self, vx, vy, vz, speed_sq, dt):  # never called: uses_force routes around it
         return 0.0, 0.0, 0.0
@@ -250,6 +258,12 @@ class Fusion(Estimator):
             return 0.0, 0.0, 0.0
         c = 1.0 if x >= 1.0 else x * x * (3.0 - 2.0 * x)
         self._fn = fn
+        a = dt * self._inv_tau
+        lp = self._fn_lp = fn if not self._fn_lp else self._fn_lp + (a if a < 1.0 else 1.0) * (
+            fn - self._fn_lp)
+        if fn < _DIP_HI * lp:  # a dip of the normal force: a force error weighs 1/f_n more
+            x = (fn / lp - _DIP_LO) * _DIP_INV
+            c = 0.0 if x <= 0.0 else c * x * x * (3.0 - 2.0 * x)  # the prediction goes on
         s = vx * nx + vy * ny + vz * nz  # n . v
         tx, ty, tz = vx - s * nx, vy - s * ny, vz - s * nz  # slip in the estimated plane
         vt_sq = tx * tx + ty * ty + tz * tz
@@ -283,7 +297,7 @@ class Fusion(Estimator):
             w_f = 1.0 / (var_f + self._distrust * excess) if excess > 0.0 else 1.0 / var_f
             w_v = vt_sq * self._inv_surf_sq
             if self._kb:
-                self._learn_bias(d, fn, tx, ty, tz, vt_sq, den, c, a, dt)
+                self._learn_bias(d, fn, tx, ty, tz, vt_sq, den, c, dt)
         wsum = w_f + w_v
         self._weight_f = w_f / wsum
         if self._rate > 0.0 and speed_sq > 0.0:
@@ -326,9 +340,8 @@ class Fusion(Estimator):
             )
         return px, py, pz
 
-    def _learn_bias(self, d, fn, tx, ty, tz, vt_sq, den, c, a, dt) -> None:
+    def _learn_bias(self, d, fn, tx, ty, tz, vt_sq, den, c, dt) -> None:
         """LMS of the force bias ``b`` on the along-slip disagreement ``f_n d = b . u``."""
-        self._fn_lp += a * (fn - self._fn_lp)  # a = dt / disagreement_time
         if fn < _BIAS_FORCE * self._fn_lp:
             return
         if d > _BIAS_CLIP:  # Huber: an outlier (a bounce) pulls no harder than this
