@@ -71,8 +71,9 @@ def se3_to_pose(M: pin.SE3, out: np.ndarray | None = None) -> np.ndarray:
 
 
 class URKinematics:
-    """Forward kinematics, TCP Jacobian and damped-least-squares IK of one UR arm (base frame),
-    on preallocated buffers. ``name``: one of :data:`MODEL_NAMES`.
+    """Forward kinematics, TCP Jacobian and damped-least-squares IK of one UR arm.
+
+    Base frame, on preallocated buffers. ``name``: one of :data:`MODEL_NAMES`.
     """
 
     def __init__(self, name: str = "ur5e", q_min=None, q_max=None) -> None:
@@ -112,9 +113,11 @@ class URKinematics:
         return se3_to_pose(self.fk(q)[1], out)
 
     def fk_jacobian(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
-        """TCP placement and its (6, 6) Jacobian at ``q`` (qd [rad/s] -> TCP twist, linear
-        [m/s] and angular [rad/s], base axes: pinocchio's LOCAL_WORLD_ALIGNED). Both are owned
-        by this object and overwritten by the next call.
+        """TCP placement and its (6, 6) Jacobian at ``q``.
+
+        The Jacobian maps qd [rad/s] to the TCP twist, linear [m/s] and angular [rad/s], base
+        axes (pinocchio's LOCAL_WORLD_ALIGNED). Both are owned by this object and overwritten
+        by the next call.
         """
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
@@ -151,8 +154,7 @@ class URKinematics:
         return q, dp, dr
 
     def singularity_distances(self, q: np.ndarray) -> tuple[float, float, float]:
-        """How far ``q`` is from UR's three singularities: (elbow [rad], wrist [rad],
-        shoulder [m]).
+        """How far ``q`` is from UR's three singularities: (elbow [rad], wrist [rad], shoulder [m]).
 
         Elbow: ``|sin q3|`` as an angle (0: arm stretched). Wrist: ``|sin q5|`` as an angle (0:
         wrist 1 and 3 axes aligned). Shoulder: ``r - d4`` with ``r`` the distance of the wrist

@@ -107,8 +107,9 @@ class TeachSession:
 
     def record(self, out: TextIO, rate: float = 50.0, keep_going: Callable[[], bool] = lambda: True,
                on_start: Callable[[np.ndarray], None] | None = None) -> int:
-        """Teach mode on, then write CSV rows to ``out`` (flushed each row) at ``rate`` [Hz]
-        while ``keep_going()``; returns the number of rows. Ctrl-C ends it too.
+        """Teach mode on, then write CSV rows to ``out``; returns the number of rows.
+
+        Rows at ``rate`` [Hz], flushed each, while ``keep_going()``. Ctrl-C ends it too.
         """
         c = self._control
         # the robot-side watchdog: if this process dies, the program stops and with it teach

@@ -10,9 +10,11 @@ PASS, WARN, FAIL = "pass", "warn", "fail"
 
 @dataclass(frozen=True)
 class Finding:
-    """One checked item: ``item`` (short name), ``status`` (pass / warn / fail), ``detail``
-    (one line, what was found and, for a fail, what to do) and ``key``: the config key or the
-    path row it is about ("" when none).
+    """One checked item.
+
+    ``item`` (short name), ``status`` (pass / warn / fail), ``detail`` (one line, what was found
+    and, for a fail, what to do) and ``key``: the config key or the path row it is about (""
+    when none).
     """
 
     item: str

@@ -13,9 +13,10 @@ from pathlib import Path
 
 
 def output_dir_problem(path: str | os.PathLike, what: str) -> str:
-    """A directory the command will write into: created if missing (as the command would), and
-    a file written and removed in it. ``what`` names it for the message (``--out``,
-    ``--log-dir / log.directory``).
+    """Check a directory the command will write into.
+
+    It is created if missing (as the command would), and a file written and removed in it.
+    ``what`` names it for the message (``--out``, ``--log-dir / log.directory``).
     """
     p = Path(path)
     if p.exists() and not p.is_dir():

@@ -1,5 +1,6 @@
-"""Read a :class:`~ur_surface.preflight.robot_checks.RobotSnapshot` from a UR controller
-(read-only; the mock's is :func:`ur_surface_sim.preflight.probe_mock`).
+"""Read a :class:`~ur_surface.preflight.robot_checks.RobotSnapshot` from a UR controller.
+
+Read-only; the mock's is :func:`ur_surface_sim.preflight.probe_mock`.
 
 On a robot only reading interfaces are used: ``RTDEReceiveInterface`` (no control script is
 uploaded, a running program is left alone) and a few dashboard questions (``PolyscopeVersion``,

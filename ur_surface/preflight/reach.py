@@ -47,8 +47,9 @@ class Margins:
 
 @dataclass(frozen=True)
 class ReachProblem:
-    """Why pose ``index`` (of the sequence given) is not reachable; ``tilt`` [rad] it was
-    tilted by (0: as given).
+    """Why pose ``index`` (of the sequence given) is not reachable.
+
+    ``tilt`` [rad]: what it was tilted by (0: as given).
     """
 
     index: int
@@ -57,8 +58,10 @@ class ReachProblem:
 
 
 def seeds(target_base: np.ndarray) -> list[np.ndarray]:
-    """Starting configurations for the first IK: base turned towards the target, shoulder and
-    elbow in the two usual postures, the wrist down or up.
+    """Starting configurations for the first IK.
+
+    Base turned towards the target, shoulder and elbow in the two usual postures, the wrist
+    down or up.
     """
     q1 = math.atan2(float(target_base[1]), float(target_base[0]))
     out = []
@@ -70,9 +73,10 @@ def seeds(target_base: np.ndarray) -> list[np.ndarray]:
 
 
 def _nearest_turn(q: np.ndarray, ref: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The same configuration with each joint moved by whole turns as close to ``ref`` as the
-    limits allow (IK's answer is only defined modulo 2 pi per joint; the arm gets there from
-    ``ref`` continuously).
+    """The same configuration with each joint moved by whole turns as close to ``ref`` as allowed.
+
+    IK's answer is only defined modulo 2 pi per joint; the arm gets there from ``ref``
+    continuously. The joint limits bound the turns.
     """
     q = ref + np.remainder(q - ref + math.pi, 2.0 * math.pi) - math.pi
     for i in range(6):
@@ -114,6 +118,7 @@ class ReachChecker:
     def solve(self, pose_base: np.ndarray, q0: np.ndarray, ref: np.ndarray | None = None
               ) -> tuple[np.ndarray | None, str]:
         """IK from ``q0``: (q, "") when reachable within the margins, else (q or None, why).
+
         The joints are taken in the turn nearest ``ref`` (default ``q0``).
         """
         M = pose_to_se3(pose_base)
@@ -124,8 +129,10 @@ class ReachChecker:
         return q, self.violation(q)
 
     def _out_of_reach(self, M: pin.SE3, dp: float, dr: float) -> str:
-        """Why IK failed, in the arm's terms: the wrist point's distance from the shoulder
-        against the datasheet reach when that is the cause, else the IK residual.
+        """Why IK failed, in the arm's terms.
+
+        The wrist point's distance from the shoulder against the datasheet reach when that is
+        the cause, else the IK residual.
         """
         spec = self.kin.spec
         flange = M * self.kin.model.frames[self.kin.tcp_id].placement.inverse() * \
@@ -140,8 +147,10 @@ class ReachChecker:
 
     def first(self, pose_base: np.ndarray, q_seed: np.ndarray | None = None
               ) -> tuple[np.ndarray | None, str]:
-        """The best reachable configuration for the first pose: from ``q_seed`` (e.g. the arm's
-        actual joints) if given, else from :func:`seeds`. (None, why) when none is.
+        """The best reachable configuration for the first pose.
+
+        From ``q_seed`` (e.g. the arm's actual joints) if given, else from :func:`seeds`.
+        (None, why) when none is.
         """
         candidates = [q_seed] if q_seed is not None else seeds(np.asarray(pose_base[:3]))
         best, best_score, why = None, -1.0, "out of reach"
@@ -166,9 +175,10 @@ class ReachChecker:
 
     def sequence(self, poses_base: np.ndarray, max_tilt=0.0,
                  q_seed: np.ndarray | None = None) -> ReachProblem | None:
-        """Check poses (N, 6) in order, each as given and tilted by ``max_tilt`` [rad] (one
-        value, or one per pose; 0: not tilted); the first problem, or None when all are
-        reachable.
+        """Check poses (N, 6) in order; the first problem, or None when all are reachable.
+
+        Each pose as given and tilted by ``max_tilt`` [rad] (one value, or one per pose; 0: not
+        tilted).
         """
         tilts = np.broadcast_to(np.asarray(max_tilt, dtype=float), (len(poses_base),))
         q, why = self.first(poses_base[0], q_seed)
@@ -188,8 +198,9 @@ class ReachChecker:
 
 
 def tilted_poses(pose_base: np.ndarray, tilt: float) -> list[np.ndarray]:
-    """``pose_base`` with its tool z tilted by ``tilt`` [rad] about :data:`TILT_DIRECTIONS`
-    axes in its tool xy plane (rotations about the TCP).
+    """``pose_base`` with its tool z tilted by ``tilt`` [rad], one pose per tilt direction.
+
+    The axes are :data:`TILT_DIRECTIONS` in the tool xy plane (rotations about the TCP).
     """
     R = pin.exp3(np.asarray(pose_base[3:], dtype=float))
     out = []

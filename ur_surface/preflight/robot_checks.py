@@ -50,8 +50,10 @@ SAFETY_MODE_NAMES = {1: "NORMAL", 2: "REDUCED", 3: "PROTECTIVE_STOP", 4: "RECOVE
 
 @dataclass
 class RobotSnapshot:
-    """A read-only look at the robot: status words, joints, TCP, payload, and the F/T reading
-    over a window at rest (``forces`` (N, 6) [N, N m], base axes; ``times`` (N,) [s]).
+    """A read-only look at the robot.
+
+    Status words, joints, TCP, payload, and the F/T reading over a window at rest (``forces``
+    (N, 6) [N, N m], base axes; ``times`` (N,) [s]).
     """
 
     robot_mode: int = int(RobotMode.RUNNING)
@@ -129,8 +131,9 @@ def _model_finding(s: RobotSnapshot, model: str) -> Finding:
 
 
 def tcp_finding(s: RobotSnapshot, kin: URKinematics, tcp_config: np.ndarray) -> Finding:
-    """The robot's active TCP (from its joints and its TCP pose, through the nominal model)
-    against ``robot.tcp_offset_flange``.
+    """The robot's active TCP against ``robot.tcp_offset_flange``.
+
+    The active TCP is found from the robot's joints and its TCP pose, through the nominal model.
     """
     flange = kin.fk(s.q)[0]
     tcp_robot = flange.actInv(pose_to_se3(s.tcp_pose_base))

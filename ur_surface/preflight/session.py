@@ -1,5 +1,7 @@
-"""One ``ur-surface check`` session: the static checks, a read-only look at the robot, the
-robot-side checks, reach from the arm's actual joints, and the optional press test.
+"""One ``ur-surface check`` session.
+
+The static checks, a read-only look at the robot, the robot-side checks, reach from the arm's
+actual joints, and the optional press test.
 """
 
 from __future__ import annotations
@@ -40,8 +42,10 @@ def _static(config, q_seed) -> list[Finding]:
 
 def run_check(config, snapshot: RobotSnapshot, *, extra: list[Finding] = (),
               press_test: bool = False) -> list[Finding]:
-    """All findings of one check on a robot read as ``snapshot`` (``extra``: the caller's
-    own, e.g. the simulated surface's on the mock). ``press_test``: interactive, on a robot.
+    """All findings of one check on a robot read as ``snapshot``.
+
+    ``extra``: the caller's own findings, e.g. the simulated surface's on the mock.
+    ``press_test``: interactive, on a robot.
     """
     kin = reach_checker(config).kin
     findings = _static(config, snapshot.q)
@@ -89,8 +93,9 @@ def press_finding(rest: np.ndarray, pushed: np.ndarray, tcp_pose_base: np.ndarra
 
 
 def press_test_on_robot(config, tcp_pose_base: np.ndarray, seconds: float = 4.0) -> Finding:
-    """Ask the user to push the tool, read the force (read-only), judge it in the tool frame
-    ``tcp_pose_base`` (6,) [m, rad], base frame.
+    """Ask the user to push the tool, read the force (read-only), judge it.
+
+    The push is judged in the tool frame ``tcp_pose_base`` (6,) [m, rad], base frame.
     """
     from ur_surface.preflight import probe
 

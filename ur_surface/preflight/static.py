@@ -47,8 +47,9 @@ MAX_TOOL_ELEVATION = 0.0
 
 @dataclass(frozen=True)
 class Planned:
-    """One pose the run will command: ``key`` names where it comes from, ``tilt``: it is
-    checked with the tilt allowance too.
+    """One pose the run will command.
+
+    ``key`` names where it comes from; ``tilt``: it is checked with the tilt allowance too.
     """
 
     key: str
@@ -172,9 +173,10 @@ def check_tool_direction(config: Config) -> Finding:
 
 
 def _reach_samples(planned: list[Planned]) -> list[Planned]:
-    """The planned poses thinned to about one per REACH_STEP of travel (at most REACH_SAMPLES;
-    start, deepest approach point and retract always kept). The re-anchored copies of the path
-    are left out (the box check covers them).
+    """The planned poses thinned to about one per REACH_STEP of travel.
+
+    At most REACH_SAMPLES; start, deepest approach point and retract always kept. The
+    re-anchored copies of the path are left out (the box check covers them).
     """
     keep = [p for p in planned if "(contact at the deepest" not in p.key]
     out = [keep[0]]
@@ -203,8 +205,10 @@ def reach_checker(config: Config) -> ReachChecker:
 
 
 def check_reach(config: Config, planned: list[Planned], q_seed=None) -> Finding:
-    """IK over the sampled poses in order (see the module docstring). ``q_seed``: the arm's
-    joints where the run starts from, when known (mock, or a connected robot).
+    """IK over the sampled poses in order (see the module docstring).
+
+    ``q_seed``: the arm's joints where the run starts from, when known (mock, or a connected
+    robot).
     """
     checker = reach_checker(config)
     samples = _reach_samples(planned)
@@ -226,8 +230,10 @@ def check_reach(config: Config, planned: list[Planned], q_seed=None) -> Finding:
 
 
 def precheck(config: Config, q_seed=None) -> list[Finding]:
-    """All pre-connect checks, in order; see the module docstring. Raises nothing: a path that
-    cannot be read is a fail of its own (``run`` reads it earlier and reports it there).
+    """All pre-connect checks, in order; see the module docstring.
+
+    Raises nothing: a path that cannot be read is a fail of its own (``run`` reads it earlier
+    and reports it there).
     """
     try:
         planned = planned_poses(config)
