@@ -4,13 +4,16 @@ Conventions (see ``docs/design.md``):
 
 - Vectors are ``(3,)`` float arrays, base frame unless a name says otherwise.
 - Rotation matrices ``R_a_b`` have the axes of frame ``a`` as columns, expressed in ``b``.
-- Quaternions: unit, Hamilton product, ``q`` and ``-q`` the same rotation. Every function that
-  takes or returns one names its component order: ``*_xyzw`` functions use scalar-last
-  ``(x, y, z, w)`` arrays or sequences (scipy's order; off the tick and the admittance's
-  state), ``*_wxyz`` functions scalar-first ``(w, x, y, z)`` tuples of Python floats (the hot
-  path: guards, limiter, Algorithm 1 per tick). The unsuffixed names ``quat_multiply``,
-  ``matrix_from_quat``, ``quat_from_matrix``, ``quat_from_rotvec``, ``rotvec_from_quat`` are
-  aliases of the ``*_xyzw`` functions, kept for existing callers.
+- Quaternions: unit, Hamilton product, ``q`` and ``-q`` the same rotation. The convention is
+  **scalar first** ``(w, x, y, z)``: the ``*_wxyz`` functions of
+  :mod:`~ur_surface.geometry.quat_wxyz`, on tuples of Python floats, are what the per-tick
+  code uses (guards, limiter, Algorithm 1, the compliant pose). Scalar last ``(x, y, z, w)``
+  is scipy's order (``Rotation.as_quat``); it is kept only where a quaternion meets scipy or
+  the paper's ``(eps, eta)``: the array conversions of :mod:`~ur_surface.geometry.rotation`,
+  named ``*_xyzw`` (tested against ``Rotation``), and the admittance's state ``q_e``. Every
+  function that takes or returns a quaternion names its order; the unsuffixed
+  ``quat_multiply``, ``matrix_from_quat``, ``quat_from_matrix``, ``quat_from_rotvec``,
+  ``rotvec_from_quat`` are older names of the ``*_xyzw`` functions, kept for existing callers.
 - Rotation vectors are axis * angle [rad] (UR's pose convention).
 
 Per-tick use: every function that returns an array takes ``out=`` so the servo loop can work
