@@ -83,8 +83,10 @@ def _smooth_phase(t: float, omega: float, ramp: float) -> float:
 
 
 class CirclePath:
-    """The paper's circle: radius ``r``, ``f`` revolutions per second, in the start tool's xy
-    plane, through the start point (centre ``p0 - r x0``), orientation held at the start one.
+    """The paper's circle: radius ``r``, ``f`` revolutions per second, from the start pose.
+
+    It lies in the start tool's xy plane, through the start point (centre ``p0 - r x0``); the
+    orientation is held at the start one.
 
     ``p_d(t) = p0 + r (cos(th) - 1) x0 + r dir sin(th) y0``, ``th(t)`` = the phase with the
     angular speed ``2 pi f`` ramped in smoothly over ``ramp_time`` (no velocity step).
@@ -150,8 +152,10 @@ class CirclePath:
         omega_out: np.ndarray,
         omega_dot_out: np.ndarray,
     ) -> None:
-        """Velocity (3,) [m/s], acceleration (3,) [m/s^2] of :meth:`sample`'s position, and the
-        orientation's angular velocity and acceleration (3,) (zero: held), base frame.
+        """Velocity, acceleration, angular velocity and acceleration (3,) each, base frame.
+
+        Velocity [m/s] and acceleration [m/s^2] of :meth:`sample`'s position; the orientation's
+        angular velocity and acceleration are zero (held).
         """
         cos_th, sin_th = self._cos_sin(t)
         w, wd = _smooth_phase_rates(t, self._omega, self._ramp)
@@ -274,9 +278,10 @@ class CsvPath:
         self.plane_normal_base[:] = normal / np.linalg.norm(normal)
 
     def _grid_rates(self, t: np.ndarray, p_rows: np.ndarray, rots: Rotation) -> None:
-        """Velocity, acceleration, angular velocity and acceleration on the grid: central
-        differences on the file's own rows (base frame), interpolated linearly onto the grid;
-        zero from the last row on, where the pose is held.
+        """Velocity, acceleration, angular velocity and acceleration on the grid, base frame.
+
+        Central differences on the file's own rows, interpolated linearly onto the grid; zero
+        from the last row on, where the pose is held.
         """
         tg = self._grid_t
         v = np.gradient(p_rows, t, axis=0)
@@ -308,9 +313,10 @@ class CsvPath:
         omega_out: np.ndarray,
         omega_dot_out: np.ndarray,
     ) -> None:
-        """Velocity, acceleration, angular velocity and acceleration (3,) of the resampled path
-        at ``t`` [s] (nearest grid point; zero before the start and once the last pose is held),
-        base frame.
+        """Velocity, acceleration, angular velocity and acceleration (3,) at ``t`` [s], base frame.
+
+        Of the resampled path at the nearest grid point; zero before the start and once the
+        last pose is held.
         """
         i, frac = self._index(t)
         if t < 0.0:

@@ -260,8 +260,9 @@ def summarize(log: RunLog) -> RunSummary:
 
 
 def _angle_errors(n_est: np.ndarray, n_true: np.ndarray) -> tuple[float, float]:
-    """(final, mean) angle [deg] between estimated and true normal over the rows where both
-    are finite; NaN, NaN where none is.
+    """(final, mean) angle [deg] between estimated and true normal.
+
+    Over the rows where both are finite; NaN, NaN where none is.
     """
     known = np.all(np.isfinite(n_true), axis=1) & np.all(np.isfinite(n_est), axis=1)
     if not np.any(known):

@@ -131,8 +131,9 @@ def _open_live(args: argparse.Namespace, scenarios: list[str], estimators: list[
 
 def _follow_durations(args: argparse.Namespace, scenarios: list[str], estimators: list[str]
                       ) -> dict[str, float] | None:
-    """Validate every (scenario, estimator) config before anything runs; the follow duration
-    per scenario [s], or None (and the message) on a bad config.
+    """Validate every (scenario, estimator) config before anything runs.
+
+    Returns the follow duration per scenario [s], or None (and the message) on a bad config.
     """
     from ur_surface.config import ConfigError, load_config
     from ur_surface.paths import PathError, make_path
@@ -154,8 +155,9 @@ def _follow_durations(args: argparse.Namespace, scenarios: list[str], estimators
 
 
 def _output_dir(out: str | None, force: bool) -> Path | None:
-    """The folder for this invocation: ``out`` (None and a message if it holds files and not
-    ``force``), else a new ``sim_out/<UTC time>[-k]``.
+    """The folder for this invocation: ``out``, else a new ``sim_out/<UTC time>[-k]``.
+
+    None and a message when ``out`` holds files and ``force`` is not given.
     """
     if out is not None:
         path = Path(out)

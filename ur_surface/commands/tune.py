@@ -70,8 +70,10 @@ class _UsageError(ValueError):
 
 
 def _check(args: argparse.Namespace, tr) -> tuple[tuple, list[str]]:
-    """The parsed parameters and the overrides every trial gets; every key and both ends of
-    every range validated against the config, before anything runs.
+    """The parsed parameters and the overrides every trial gets.
+
+    Every key and both ends of every range are validated against the config, before anything
+    runs.
     """
     from ur_surface.config import ConfigError, load_config
     from ur_surface_sim.tune import space

@@ -145,8 +145,10 @@ class RTDEDriver(RTDECommands, Driver):
 
     # helpers --------------------------------------------------------------------------------
     def _connect(self, servo, upper_range: bool, thread_priority: int) -> None:
-        """Both interfaces (:func:`~ur_surface.drivers.rtde_connect.connect`), or closed and
-        ConnectionLostError with one line naming the address and the ports tried.
+        """Both interfaces (:func:`~ur_surface.drivers.rtde_connect.connect`).
+
+        On failure: closed, and ConnectionLostError with one line naming the address and the
+        ports tried.
         """
         try:
             self._control, self._receive, self.thread_priority, self.has_ft_raw = connect(
@@ -171,10 +173,11 @@ class RTDEDriver(RTDECommands, Driver):
             return False
 
     def _await_first_sample(self, timeout: float) -> None:
-        """Until its first data package, the receive interface reads zeros (a zero pose, time 0,
-        runtime_state 0): wait for a controller timestamp (time since the controller started,
-        > 0) so that the first :meth:`read_state` is real data. None within ``timeout`` [s]:
-        disconnect and raise :class:`ConnectionLostError`.
+        """Wait for a controller timestamp, so that the first :meth:`read_state` is real data.
+
+        Until its first data package, the receive interface reads zeros (a zero pose, time 0,
+        runtime_state 0); the timestamp (time since the controller started) is then > 0. None
+        within ``timeout`` [s]: disconnect and raise :class:`ConnectionLostError`.
         """
         t_end = time.monotonic() + timeout
         why = (f"connected to the robot at {self.host} but no RTDE data arrived within "

@@ -1,5 +1,7 @@
-"""Constructing ur_rtde's two interfaces for the RTDE driver: ports probed first, console output
-caught, receive threads at the requested priority, ``ft_raw_wrench`` dropped on old PolyScope.
+"""Constructing ur_rtde's two interfaces for the RTDE driver.
+
+The ports are probed first, console output is caught, the receive threads run at the requested
+priority, and ``ft_raw_wrench`` is dropped on old PolyScope.
 
 Only imported by :mod:`ur_surface.drivers.rtde` (it loads ``ur_rtde``).
 """
@@ -16,8 +18,9 @@ from ur_surface.drivers.rtde_messages import Captured, captured_fd2, connect_fai
 
 @contextlib.contextmanager
 def inherited_priority(priority: int) -> Iterator[str]:
-    """Run the block with this thread at SCHED_FIFO ``priority`` (threads it creates inherit
-    it), then restore the thread's policy. Yields what was granted; never required.
+    """Run the block with this thread at SCHED_FIFO ``priority``, then restore its policy.
+
+    Threads it creates inherit the priority. Yields what was granted; never required.
     """
     if priority <= 0 or not hasattr(os, "sched_setscheduler"):
         yield "normal"
@@ -36,8 +39,9 @@ def inherited_priority(priority: int) -> Iterator[str]:
 
 
 def _receive(rtde_receive, host: str, frequency: float, names: Sequence[str], upper: bool):
-    """RTDEReceiveInterface on ``names``; again without ``ft_raw_wrench`` if the controller
-    does not know it (PolyScope < 5.9). Returns (interface, has_ft_raw).
+    """RTDEReceiveInterface on ``names``; returns (interface, has_ft_raw).
+
+    Tried again without ``ft_raw_wrench`` if the controller does not know it (PolyScope < 5.9).
     """
     try:
         return rtde_receive.RTDEReceiveInterface(host, frequency, list(names), False, upper), True

@@ -43,8 +43,10 @@ class Captured:
 
 @contextlib.contextmanager
 def captured_fd2() -> Iterator[Captured]:
-    """Redirect file descriptor 2 to a temporary file; on exit, sort what came into ur_rtde's
-    lines and the others, and write the others to the real stderr.
+    """Redirect file descriptor 2 to a temporary file while the block runs.
+
+    On exit, what came is sorted into ur_rtde's lines and the others, and the others are
+    written to the real stderr.
     """
     out = Captured()
     with contextlib.suppress(Exception):
@@ -74,8 +76,10 @@ def captured_fd2() -> Iterator[Captured]:
 
 
 def probe_ports(host: str, timeout: float = 1.0) -> list[str]:
-    """Try a TCP connection to each controller port of ``host``; one phrase per port that
-    failed, e.g. ``"RTDE port 30004: connection refused"`` (empty: all accepted).
+    """Try a TCP connection to each controller port of ``host``.
+
+    Returns one phrase per port that failed, e.g. ``"RTDE port 30004: connection refused"``
+    (empty: all accepted).
     """
     failed = []
     for port, what in UR_PORTS:
@@ -111,8 +115,9 @@ def connect_failure(host: str, exc: BaseException, captured: Captured) -> str:
 
 
 def dashboard_query(host: str, lines: list[str], timeout: float = 1.0) -> list[str]:
-    """Ask the dashboard server (29999) one line each; the replies ([] when it does not
-    answer). Read-only questions only (robotmode, safetystatus, programState, ...).
+    """Ask the dashboard server (29999) one line each; the replies ([] when it does not answer).
+
+    Read-only questions only (robotmode, safetystatus, programState, ...).
     """
     replies = []
     try:
@@ -129,8 +134,10 @@ def dashboard_query(host: str, lines: list[str], timeout: float = 1.0) -> list[s
 
 
 def dashboard_state(host: str) -> str:
-    """e.g. ``"Robotmode: RUNNING, Safetystatus: PROTECTIVE_STOP, PAUSED rtde_control"``, in
-    words a user can act on ("protective stop" spelled out); "" when the dashboard is silent.
+    """The robot's state from the dashboard, in words a user can act on.
+
+    E.g. ``"Robotmode: RUNNING, Safetystatus: PROTECTIVE_STOP, PAUSED rtde_control"``
+    ("protective stop" spelled out); "" when the dashboard is silent.
     """
     replies = dashboard_query(host, ["robotmode", "safetystatus", "programState"])
     if not replies:

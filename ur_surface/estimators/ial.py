@@ -13,8 +13,10 @@ __all__ = ["IAL"]
 
 
 class IAL(Estimator):
-    """Integral adaptive law, eq. 4-5: ``n_dot = -gamma P(n) L n``,
-    ``L_dot = -beta L + phi phi^T / (1 + |phi|^2)``, ``L(0) = 0``, ``phi`` = contact velocity.
+    """Integral adaptive law (eq. 4-5), the paper's IAL.
+
+    ``n_dot = -gamma P(n) L n``, ``L_dot = -beta L + phi phi^T / (1 + |phi|^2)``,
+    ``L(0) = 0``, ``phi`` = contact velocity.
 
     Parameters (Table I defaults): ``gamma`` = 1 [1/s] adaptation gain, ``beta`` = 0.8 [1/s]
     forgetting rate of the filter ``L``. The regressor is normalised by ``1 + |phi|^2`` with

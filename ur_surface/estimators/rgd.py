@@ -10,9 +10,11 @@ __all__ = ["RGD"]
 
 
 class RGD(Estimator):
-    """Riemannian gradient descent, eq. 10: ``n <- Exp_n(-gamma T_s grad f(n))`` with the cost
-    ``f(n) = 1/2 (n^T v)^2`` (eq. 7), Euclidean gradient ``(n^T v) v`` (eq. 8) and the Riemannian
-    gradient ``(n^T v) (v - (n^T v) n)`` (eq. 11), ``v`` the contact-point velocity.
+    """Riemannian gradient descent (eq. 10): ``n <- Exp_n(-gamma T_s grad f(n))``.
+
+    The cost is ``f(n) = 1/2 (n^T v)^2`` (eq. 7), its Euclidean gradient ``(n^T v) v`` (eq. 8)
+    and its Riemannian gradient ``(n^T v) (v - (n^T v) n)`` (eq. 11), ``v`` the contact-point
+    velocity.
 
     Parameter (Table I default): ``gamma`` = 250 [s/m^2].
 

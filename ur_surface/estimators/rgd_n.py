@@ -1,6 +1,7 @@
-"""Speed-normalised Riemannian gradient descent (``rgd-n``): RGD whose rate does not scale
-with the square of the path speed. Not in the paper; added because it clearly beats ``rgd``
-when the path speed is not the one the gain was tuned for.
+"""Speed-normalised Riemannian gradient descent (``rgd-n``).
+
+RGD whose rate does not scale with the square of the path speed. Not in the paper; added
+because it clearly beats ``rgd`` when the path speed is not the one the gain was tuned for.
 """
 
 from __future__ import annotations

@@ -58,8 +58,10 @@ class ReplayResult:
 
 
 def build(samples: LogSamples, name: str, overrides: Sequence[str] = ()) -> Estimator:
-    """The estimator ``name`` with the logged config's gains and ``overrides`` applied
-    (``estimator.gamma=10``, ``estimator.rgd.gamma=10``), started at the logged initial normal.
+    """The estimator ``name`` with the logged config's gains and ``overrides`` applied.
+
+    Overrides look like ``estimator.gamma=10`` or ``estimator.rgd.gamma=10``; the estimator
+    starts at the logged initial normal.
 
     Raises ``ConfigError`` (bad override) or ``ValueError`` (unknown estimator).
     """
@@ -171,8 +173,10 @@ def parse_sweep(text: str) -> Sweep:
 
 def sweep(samples: LogSamples, name: str, spec: Sweep, overrides: Sequence[str] = ()
           ) -> list[dict[str, float]]:
-    """Replay ``name`` at each value of ``spec``; one :func:`summarize` dict per value (plus
-    ``value``). Raises ConfigError / ValueError for a key the estimator does not have.
+    """Replay ``name`` at each value of ``spec``; one :func:`summarize` dict per value.
+
+    Each dict also holds ``value``. Raises ConfigError / ValueError for a key the estimator
+    does not have.
     """
     rows = []
     for value in spec.values:

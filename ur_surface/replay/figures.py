@@ -45,8 +45,9 @@ def format_summary(samples: LogSamples, results: Sequence[ReplayResult]) -> str:
 
 
 def format_sweep(name: str, spec: Sweep, rows: Sequence[dict[str, float]], truth: bool) -> str:
-    """The sweep as a table; the best value marked (lowest mean angle error, or, without a true
-    normal, nothing is 'best': the figures are listed).
+    """The sweep as a table, the best value marked (lowest mean angle error).
+
+    Without a true normal nothing is 'best': the figures are listed.
     """
     head = (f"{spec.key:>12} {'angle err [deg]':>19} {'vs logged [deg]':>16} "
             f"{'turn rate [deg/s]':>18}")
@@ -80,8 +81,10 @@ def _save(fig, path: Path) -> Path:
 
 
 def plot_fig6(samples: LogSamples, results: Sequence[ReplayResult], path: Path) -> Path:
-    """Fig. 6 (angular error over time) of the replayed estimators; without a true normal, the
-    angle to the logged estimate. The 'no adaptation' reference is the initial guess.
+    """Fig. 6 (angular error over time) of the replayed estimators.
+
+    Without a true normal, the angle to the logged estimate. The 'no adaptation' reference is
+    the initial guess.
     """
     plt = _plt()
     f = samples.follow
@@ -111,8 +114,9 @@ def plot_fig6(samples: LogSamples, results: Sequence[ReplayResult], path: Path) 
 
 def plot_sweep(samples: LogSamples, spec: Sweep, curves: dict[str, list[dict[str, float]]],
                path: Path) -> Path:
-    """Mean angular error (± std band) against the swept value, one curve per estimator;
-    without a true normal, the distance from the logged estimate and the turn rate.
+    """Mean angular error (± std band) against the swept value, one curve per estimator.
+
+    Without a true normal, the distance from the logged estimate and the turn rate.
     """
     plt = _plt()
     truth = samples.has_truth

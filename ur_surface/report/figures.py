@@ -46,8 +46,9 @@ def window_text(runs: Sequence[RunErrors], window: float) -> str:
 
 
 def desired_on_surface(run: RunErrors) -> np.ndarray:
-    """The desired positions (N, 3) lifted along the path plane's normal ``m`` to the actual
-    contact's height: ``d + ((p - d) . m) m`` [m] (on a tilting plate: on the plate).
+    """The desired positions (N, 3) lifted along the path plane's normal to the contact's height.
+
+    ``d + ((p - d) . m) m`` [m] with ``m`` that normal (on a tilting plate: on the plate).
     """
     m = run.plane_normal_base
     d, p = run.desired_position_base, run.tcp_position_base
@@ -63,8 +64,10 @@ def _markers(ax, points: Sequence[np.ndarray], end_s: float, labelled: bool) -> 
 
 
 def _equal_scale(ax, points: Sequence[np.ndarray], min_share: float = 0.15) -> None:
-    """One scale on all three axes [mm]; an axis whose span is below ``min_share`` of the
-    largest is padded to it (empty space, same scale), so its tick labels do not collide.
+    """One scale on all three axes [mm].
+
+    An axis whose span is below ``min_share`` of the largest is padded to it (empty space,
+    same scale), so its tick labels do not collide.
     """
     from matplotlib.ticker import MaxNLocator
 
@@ -138,8 +141,9 @@ def fig5(runs: Sequence[RunErrors], path: Path, window: float, caption: str) -> 
 
 
 def no_adaptation_deg(run: RunErrors) -> np.ndarray:
-    """Angle [deg] between the estimator's initial guess and the true normal, per tick: the
-    angular error of a controller that never adapts. (N,).
+    """Angle [deg] between the estimator's initial guess and the true normal, per tick (N,).
+
+    The angular error of a controller that never adapts.
     """
     n0 = np.tile(run.initial_normal_base, (run.t.size, 1))
     return np.degrees(angular_error(n0, run.normal_true_base))

@@ -45,9 +45,11 @@ _OTHER_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
 
 
 def style(run: RunErrors, runs: Sequence[RunErrors], scale: float = 1.0) -> dict:
-    """Line style of ``run`` among ``runs``: the colour fixed per estimator (the same in every
-    figure; an estimator without one gets a colour from its name); runs that share an
-    estimator (two logs of RGD) keep its colour with a dash pattern each.
+    """Line style of ``run`` among ``runs``: the estimator's colour, a dash pattern per run.
+
+    The colour is fixed per estimator (the same in every figure; an estimator without one gets
+    a colour from its name); runs that share an estimator (two logs of RGD) keep its colour
+    with a dash pattern each.
     """
     other = {"color": _OTHER_COLOURS[_stable_index(run.label) % len(_OTHER_COLOURS)],
              "lw": 1.2, "ls": "-"}
@@ -72,9 +74,10 @@ def name(run: RunErrors, runs: Sequence[RunErrors]) -> str:
 
 
 def figure_prefix(runs: Sequence[RunErrors]) -> str:
-    """File-name prefix of a report's figures: the log stem(s), so runs never overwrite each
-    other's figures (``paper_rgd_``; several logs: the stems joined by ``+`` after their common
-    prefix, ``paper_ial+rgd_``, shortened with a hash when long).
+    """File-name prefix of a report's figures: the log stem(s), e.g. ``paper_rgd_``.
+
+    Runs thus never overwrite each other's figures. Several logs: the stems joined by ``+``
+    after their common prefix, ``paper_ial+rgd_``, shortened with a hash when long.
     """
     stems = [r.stem or r.label for r in runs]
     joined = "+".join(stems)

@@ -69,9 +69,11 @@ def _opt(value: float | None, fmt: str) -> str:
 
 
 def format_contact_table(rows: Sequence[TableRow]) -> str:
-    """What every follow log shows, with or without ground truth: force along the estimated
-    normal against the desired force, the tool's tilt, the estimate's turn rate, and the
-    ticks the estimate was held (no excitation) or the sample refused.
+    """What every follow log shows, with or without ground truth, as a table.
+
+    The force along the estimated normal against the desired force, the tool's tilt, the
+    estimate's turn rate, and the ticks the estimate was held (no excitation) or the sample
+    refused.
     """
     head = (f"{'Run':<22} {'Normal force [N]':>17} {'desired':>8} {'tilt end/max [deg]':>19} "
             f"{'turn [deg/s]':>12} {'held':>7} {'refused':>8}")
