@@ -140,6 +140,10 @@ class Admittance:
         self._status = AdmittanceStatus.INITIAL
 
     # --- the per-tick call ------------------------------------------------------------------
+    # step is over 50 lines (a long signature and docstring; the solves unrolled on floats for
+    # speed). Its plain NumPy reference: tests/test_admittance.py::
+    # test_each_step_uses_the_documented_trapezoidal_rule_with_that_ticks_gains (np.linalg
+    # .solve per tick), and tests/test_twins.py::test_float_step_equals_matrix_step.
     def step(
         self,
         wrench_error_base: np.ndarray,

@@ -51,66 +51,26 @@ def _error(message: str, status: int = 2) -> int:
 
 def main(args: argparse.Namespace) -> int:
     """Run the subcommand with the parsed ``args``; return the exit status."""
-    from ur_surface.config import ConfigError, dump_yaml, load_config
-
     if args.paced and not args.mock:
         return _error("--paced applies to --mock only (a real robot is always paced)")
-    overrides = list(args.set)
-    if args.duration is not None:
-        overrides.append(f"plate.duration={args.duration!r}")
-    if args.log_dir is not None:
-        overrides.append(f"log.directory={args.log_dir}")
-    from ur_surface.preflight.inputs import output_dir_problem, positive_seconds_problem
-
-    problem = positive_seconds_problem(args.duration, "--duration")
-    if problem:
-        return _error(problem)
-    try:
-        cfg = load_config(args.config, overrides,
-                          labels={"plate.duration": "--duration", "log.directory": "--log-dir"})
-    except ConfigError as exc:
-        return _error(str(exc))
-    problem = output_dir_problem(cfg.log.directory, "--log-dir / log.directory")
-    if problem:
-        return _error(problem)
+    cfg = _config(args)
+    if isinstance(cfg, int):
+        return cfg
 
     from ur_surface.drivers.base import DriverError
-    from ur_surface.log import LogWriter
-    from ur_surface.plate import PLATE_LOG_COLUMNS, PlateRunner, PlateStatus
+    from ur_surface.plate import PlateRunner, PlateStatus
 
     if cfg.plate.base_pose_follower is None:
         print("ur-surface plate: note: plate.base_pose_follower is not set; `ur-surface report "
               "--plate` will need --plate-base-pose to compare the normals", file=sys.stderr)
-    servo = cfg.robot.servo_settings()
     where = "the mock" if args.mock else f"the plate robot at {args.robot_ip}"
     print(f"ur-surface plate: connecting to {where} ...", file=sys.stderr)
     try:
-        if args.mock:
-            from ur_surface_sim.mock_driver import MockDriver
-            from ur_surface_sim.world import World
-
-            driver = MockDriver(World(cfg.sim), "plate", servo, paced=args.paced)
-        else:
-            from ur_surface.drivers.rtde import RTDEDriver
-
-            driver = RTDEDriver(args.robot_ip, servo)
+        driver = _connect(args, cfg)
     except DriverError as exc:
         return _error(f"connection failed: {exc}", 3)
 
-    stem = args.log_name or time.strftime("%Y%m%dT%H%M%SZ_plate", time.gmtime())
-    from pathlib import Path
-
-    writer = LogWriter(
-        Path(cfg.log.directory) / stem,
-        PLATE_LOG_COLUMNS,
-        config_yaml=dump_yaml(cfg),
-        meta={"role": "plate", "driver": type(driver).__name__,
-              "robot": "mock" if args.mock else args.robot_ip,
-              "plate": dataclasses.asdict(cfg.plate),
-              "base_pose_follower": cfg.plate.base_pose_follower},
-        ring_rows=cfg.log.ring_rows,
-        flush_interval=cfg.log.flush_interval,
-    ).start()
+    writer = _open_log(args, cfg, driver)
     runner = PlateRunner(driver, cfg.plate, log=writer, limits=cfg.limits)
     status_thread = None if args.quiet else _StatusLine(writer, cfg.plate.duration).start()
     status = PlateStatus.FAULT
@@ -135,6 +95,73 @@ def main(args: argparse.Namespace) -> int:
     print(f"ur-surface plate: {status.value}: {runner.message}; the arm was stopped",
           file=sys.stderr)
     print(f"plate log: {log_path}")
+    return _exit_status(status, runner)
+
+
+def _config(args: argparse.Namespace):
+    """The validated config, or the exit status (2) after one line saying what is wrong."""
+    from ur_surface.config import ConfigError, load_config
+
+    overrides = list(args.set)
+    if args.duration is not None:
+        overrides.append(f"plate.duration={args.duration!r}")
+    if args.log_dir is not None:
+        overrides.append(f"log.directory={args.log_dir}")
+    from ur_surface.preflight.inputs import output_dir_problem, positive_seconds_problem
+
+    problem = positive_seconds_problem(args.duration, "--duration")
+    if problem:
+        return _error(problem)
+    try:
+        cfg = load_config(args.config, overrides,
+                          labels={"plate.duration": "--duration", "log.directory": "--log-dir"})
+    except ConfigError as exc:
+        return _error(str(exc))
+    problem = output_dir_problem(cfg.log.directory, "--log-dir / log.directory")
+    if problem:
+        return _error(problem)
+    return cfg
+
+
+def _connect(args: argparse.Namespace, cfg):
+    """The plate robot's driver: the simulated arm (``--mock``) or the real one over RTDE."""
+    servo = cfg.robot.servo_settings()
+    if args.mock:
+        from ur_surface_sim.mock_driver import MockDriver
+        from ur_surface_sim.world import World
+
+        return MockDriver(World(cfg.sim), "plate", servo, paced=args.paced)
+    from ur_surface.drivers.rtde import RTDEDriver
+
+    return RTDEDriver(args.robot_ip, servo)
+
+
+def _open_log(args: argparse.Namespace, cfg, driver):
+    """The plate log's writer, started (``<log.directory>/<stem>``)."""
+    from pathlib import Path
+
+    from ur_surface.config import dump_yaml
+    from ur_surface.log import LogWriter
+    from ur_surface.plate import PLATE_LOG_COLUMNS
+
+    stem = args.log_name or time.strftime("%Y%m%dT%H%M%SZ_plate", time.gmtime())
+    return LogWriter(
+        Path(cfg.log.directory) / stem,
+        PLATE_LOG_COLUMNS,
+        config_yaml=dump_yaml(cfg),
+        meta={"role": "plate", "driver": type(driver).__name__,
+              "robot": "mock" if args.mock else args.robot_ip,
+              "plate": dataclasses.asdict(cfg.plate),
+              "base_pose_follower": cfg.plate.base_pose_follower},
+        ring_rows=cfg.log.ring_rows,
+        flush_interval=cfg.log.flush_interval,
+    ).start()
+
+
+def _exit_status(status, runner) -> int:
+    """0 finished, 3 connection lost, 130 / 143 interrupted (SIGINT / SIGTERM), 1 otherwise."""
+    from ur_surface.plate import PlateStatus
+
     if status is PlateStatus.FINISHED:
         return 0
     if status is PlateStatus.CONNECTION_LOST:
