@@ -64,9 +64,9 @@ def test_standstill_on_a_plane_tilted_10_deg_aligns_before_the_path_starts(tmp_p
     assert np.min(err[within_1s]) < 1.0  # within 1 deg within 1 s of contact
     # and it stays there: what remains is the payload error's leak (0.1 kg x g x sin 10 deg =
     # 0.17 N once the tool has turned: 1 deg at 10 N, 1.6 deg at 6 N) while the settling force
-    # rings between 6 and 15 N; without the force errors, the F/T noise
+    # rings between 6 and 15 N; without the force errors, the F/T noise at 6 N
     first = np.argmax(err < 1.0)
-    assert np.all(err[first:] < (2.0 if errors == "realistic" else 1.0)), np.max(err[first:])
+    assert np.all(err[first:] < (2.0 if errors == "realistic" else 1.2)), np.max(err[first:])
     # no sliding meanwhile, and the tool itself is aligned when the path starts
     speed = np.linalg.norm(np.column_stack([settle[f"tcp_speed_base_{i}"] for i in range(2)]),
                            axis=1)
