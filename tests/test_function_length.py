@@ -20,7 +20,6 @@ KNOWN: dict[str, str] = {
         "hot path, solves unrolled on floats; its NumPy reference is named above it",
     "ur_surface/safety/command.py::CommandLimiter.limit": "hot path (per-tick limits, unrolled)",
     "ur_surface/estimators/base.py::Estimator.update": "per-tick input checks, in order",
-    "ur_surface/estimators/fusion.py::Fusion._advance_force": "per-tick, in work (fusion)",
     "ur_surface/loop/session.py::run_session": "the session's ways out, in work (tick)",
     "ur_surface/commands/run.py::main": "command entry, shared file",
     "ur_surface/commands/sim.py::main": "command entry, shared file",

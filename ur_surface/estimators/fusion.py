@@ -1,6 +1,8 @@
-"""Force-velocity fusion (``fusion``): the surface normal from the friction-compensated contact
-force direction, checked against the velocity constraint (eq. 1). Not in the paper; added
-because velocity alone cannot tell a moving or curved surface's normal (see below).
+"""Force-velocity fusion (``fusion``): the contact force direction and the velocity, fused.
+
+The surface normal from the friction-compensated contact force direction, checked against the
+velocity constraint (eq. 1). Not in the paper; added because velocity alone cannot tell a
+moving or curved surface's normal (see below).
 """
 
 from __future__ import annotations
@@ -252,18 +254,9 @@ class Fusion(Estimator):
     def _advance_force(self, vx, vy, vz, speed_sq, fx, fy, fz, dt):
         nx, ny, nz = self._nx, self._ny, self._nz
         fn = fx * nx + fy * ny + fz * nz
-        x = (fn - self._fmin) * self._inv_band
-        if x <= 0.0:  # no contact: hold
-            self._fn = 0.0
+        c = self._confidence(fn, dt)
+        if c < 0.0:  # no contact: hold
             return 0.0, 0.0, 0.0
-        c = 1.0 if x >= 1.0 else x * x * (3.0 - 2.0 * x)
-        self._fn = fn
-        a = dt * self._inv_tau
-        lp = self._fn_lp = fn if not self._fn_lp else self._fn_lp + (a if a < 1.0 else 1.0) * (
-            fn - self._fn_lp)
-        if fn < _DIP_HI * lp:  # a dip of the normal force: a force error weighs 1/f_n more
-            x = (fn / lp - _DIP_LO) * _DIP_INV
-            c = 0.0 if x <= 0.0 else c * x * x * (3.0 - 2.0 * x)  # the prediction goes on
         s = vx * nx + vy * ny + vz * nz  # n . v
         tx, ty, tz = vx - s * nx, vy - s * ny, vz - s * nz  # slip in the estimated plane
         vt_sq = tx * tx + ty * ty + tz * tz
@@ -283,21 +276,9 @@ class Fusion(Estimator):
         # normal over the slip speed; above D_MAX the tool is not sliding but moving along the
         # normal (pressing in, bouncing): the velocity constraint does not hold, v is not used
         d = (ex * tx + ey * ty + ez * tz + s) / math.sqrt(den)
-        if d * d > _D_MAX_SQ:
-            w_f = 1.0 / var_f if self._excess <= 0.0 else 1.0 / (
-                var_f + self._distrust * self._excess)
-            w_v = 0.0
-        else:
-            a = dt * self._inv_tau
-            if a > 1.0:
-                a = 1.0
-            var_v = 1.0 / (den * self._inv_surf_sq)  # surface_speed^2 / (|v_t|^2 + v_s^2)
-            excess = self._excess = self._excess + a * (
-                d * d - var_f - var_v - self._excess)
-            w_f = 1.0 / (var_f + self._distrust * excess) if excess > 0.0 else 1.0 / var_f
-            w_v = vt_sq * self._inv_surf_sq
-            if self._kb:
-                self._learn_bias(d, fn, tx, ty, tz, vt_sq, den, c, dt)
+        w_f, w_v = self._weights(d, var_f, den, vt_sq, dt)
+        if w_v and self._kb:
+            self._learn_bias(d, fn, tx, ty, tz, vt_sq, den, c, dt)
         wsum = w_f + w_v
         self._weight_f = w_f / wsum
         if self._rate > 0.0 and speed_sq > 0.0:
@@ -311,6 +292,35 @@ class Fusion(Estimator):
             return dt * (c * ix + px), dt * (c * iy + py), dt * (c * iz + pz)
         g = dt * c
         return g * ix, g * iy, g * iz
+
+    def _confidence(self, fn, dt):
+        """Contact confidence ``c`` in [0, 1] from the normal force ``fn`` [N]; -1: hold."""
+        x = (fn - self._fmin) * self._inv_band
+        if x <= 0.0:
+            self._fn = 0.0
+            return -1.0
+        c = 1.0 if x >= 1.0 else x * x * (3.0 - 2.0 * x)
+        self._fn = fn
+        a = dt * self._inv_tau
+        lp = self._fn_lp = fn if not self._fn_lp else self._fn_lp + (a if a < 1.0 else 1.0) * (
+            fn - self._fn_lp)
+        if fn < _DIP_HI * lp:  # a dip of the normal force: a force error weighs 1/f_n more
+            x = (fn / lp - _DIP_LO) * _DIP_INV
+            c = 0.0 if x <= 0.0 else c * x * x * (3.0 - 2.0 * x)  # the prediction goes on
+        return c
+
+    def _weights(self, d, var_f, den, vt_sq, dt):
+        """``(w_f, w_v)``: inverse variances of force and velocity; updates the excess ``D``."""
+        if d * d > _D_MAX_SQ:  # not sliding: the velocity constraint does not hold
+            excess = self._excess
+            return (1.0 / var_f if excess <= 0.0 else 1.0 / (var_f + self._distrust * excess)), 0.0
+        a = dt * self._inv_tau
+        if a > 1.0:
+            a = 1.0
+        var_v = 1.0 / (den * self._inv_surf_sq)  # surface_speed^2 / (|v_t|^2 + v_s^2)
+        excess = self._excess = self._excess + a * (d * d - var_f - var_v - self._excess)
+        w_f = 1.0 / (var_f + self._distrust * excess) if excess > 0.0 else 1.0 / var_f
+        return w_f, vt_sq * self._inv_surf_sq
 
     def _propagate(self, ix, iy, iz, tx, ty, tz, vt_sq, c, dt):
         """Predicted turn rate of the normal (tangent, [rad/s]): ``r + P_n W v_t``; adapt both."""
