@@ -9,6 +9,7 @@ import re
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -145,11 +146,23 @@ def test_a_row_is_published_once_and_the_view_stops_when_the_loop_does(tmp_path)
     view.close()  # idempotent
 
 
+def _watch(view: LiveView, seconds: float) -> tuple[threading.Thread, list]:
+    """A client subscribed to every channel of ``view`` (in a thread) for ``seconds``."""
+    got: list = []
+    thread = threading.Thread(target=lambda: got.append(record(view.url, seconds)), daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 10
+    while not view._subscriptions.active and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return thread, got
+
+
 def test_rows_of_zeros_and_nan_are_shown_without_an_error(tmp_path):
     writer = LogWriter(tmp_path / "odd", TICK_COLUMNS).start()
     view = LiveView("127.0.0.1", 0, rate=100.0)
     try:
         view.attach(writer)
+        watcher, got = _watch(view, 2.0)  # a client subscribed: the messages are built
         for fill in (0.0, np.nan, 0.0):
             writer.row[:] = fill
             writer.commit()
@@ -158,6 +171,26 @@ def test_rows_of_zeros_and_nan_are_shown_without_an_error(tmp_path):
             while view.published + view.failed < rows and time.monotonic() < deadline:
                 time.sleep(0.01)
         assert (view.published, view.failed, view.error) == (3, 0, None)
+        watcher.join(timeout=10)
+        assert got and len(got[0].times.get("/state", [])) >= 1
+    finally:
+        view.close()
+        writer.close()
+
+
+def test_the_view_knows_whether_anybody_watches(tmp_path):
+    writer = LogWriter(tmp_path / "watch", TICK_COLUMNS).start()
+    view = LiveView("127.0.0.1", 0, rate=100.0)
+    try:
+        view.attach(writer)
+        assert not view._subscriptions.active  # nobody: the thread encodes nothing
+        watcher, _ = _watch(view, 0.5)
+        assert view._subscriptions.active
+        watcher.join(timeout=10)  # the client disconnects
+        deadline = time.monotonic() + 5
+        while view._subscriptions.active and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not view._subscriptions.active
     finally:
         view.close()
         writer.close()

@@ -10,7 +10,13 @@ quaternions, because that is several times faster than NumPy on (3,)/(6,) arrays
 - the admittance's float step (:meth:`ur_surface.admittance.Admittance.step_aligned`) against
   the matrix step (:meth:`~ur_surface.admittance.Admittance.step` with Algorithm 2's matrices);
 - the loop's log packing (:meth:`ur_surface.loop.steps.TickSteps._log`) against a row packed
-  by column name.
+  by column name;
+- the feed-forward's float reference (:func:`ur_surface.feedforward.lead_point`,
+  :func:`~ur_surface.feedforward.tangent_plane_shift`, the lead between the ramps of
+  :meth:`~ur_surface.feedforward.PathFeedForward.reference`) against NumPy and
+  :func:`~ur_surface.feedforward.lead_scale`;
+- the circle path on floats, with its phase shared by ``sample`` and ``sample_rates``, against
+  the NumPy formula and a fresh path.
 """
 
 from __future__ import annotations
@@ -199,3 +205,96 @@ def test_log_row_is_packed_by_name(tmp_path, estimator, seed):
         result = run_session(config, driver, log_dir=tmp_path, log_name=f"{estimator}{seed}",
                              on_tick=on_tick, handle_signals=False)
     assert {Phase.APPROACH, Phase.FOLLOW} <= set(checked), result.message
+
+
+# --- feed-forward: the float reference against NumPy ----------------------------------------
+
+unit3 = st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=3, max_size=3).map(
+    np.array).filter(lambda v: np.linalg.norm(v) > 0.1).map(lambda v: v / np.linalg.norm(v))
+vec3 = st.lists(st.floats(-2.0, 2.0, allow_nan=False), min_size=3, max_size=3).map(np.array)
+
+
+@settings(deadline=None)
+@given(vec3, vec3, vec3, st.floats(0.0, 0.3), unit3, vec3)
+def test_lead_point_equals_its_numpy_twin(p, v, a, lead, m, shift):
+    from ur_surface.feedforward import lead_point, lead_position
+
+    twin = p + (np.eye(3) - np.outer(m, m)) @ (lead * v + lead * lead / 4 * a) + shift
+    got = lead_point(p.tolist(), v.tolist(), a.tolist(), lead, m.tolist(), tuple(shift))
+    np.testing.assert_allclose(got, twin, rtol=1e-12, atol=1e-14)
+    out = np.zeros(3)
+    assert lead_position(p, v, a, lead, m, out, tuple(shift)) is out
+    assert tuple(out.tolist()) == got  # the array form is the float form
+
+
+@settings(deadline=None)
+@given(vec3, unit3, unit3)
+def test_tangent_plane_shift_equals_its_numpy_twin(x_e, n, m):
+    from ur_surface.feedforward import tangent_plane_shift
+
+    mn = m @ n
+    twin = (np.zeros(3) if abs(mn) < 0.5
+            else (np.eye(3) - np.outer(n, n)) @ ((x_e @ n) / mn * m))
+    got = tangent_plane_shift(tuple(x_e), tuple(n), m)
+    np.testing.assert_allclose(got, twin, rtol=1e-12, atol=1e-14)
+    assert tangent_plane_shift(tuple(x_e), tuple(n), tuple(m)) == got  # floats or array
+
+
+@settings(deadline=None)
+@given(st.floats(0.0, 1.0), st.sampled_from([0.0, 0.5, 1e-3]),
+       st.sampled_from([10.0, 60.0, math.inf]))
+def test_the_lead_between_the_ramps_is_lead_scale_times_the_lead(u, ramp, t_end):
+    from ur_surface.config import CircleParams, Config
+    from ur_surface.controller import AdaptiveAdmittanceController
+    from ur_surface.feedforward import PathFeedForward, lead_position, lead_scale
+    from ur_surface.paths import CirclePath
+
+    span = 20.0 if math.isinf(t_end) else t_end
+    # times at, just before and just after the ramps' ends, and anywhere in between
+    t = float(np.clip(np.random.default_rng(int(u * 1e6)).choice(
+        [ramp, math.nextafter(ramp, 0.0), math.nextafter(ramp, 1e9), span - ramp,
+         math.nextafter(span - ramp, 0.0), span, u * span]), 0.0, None))
+    path = CirclePath(CircleParams(radius=0.05, frequency=0.5, ramp_time=0.0))
+    path.reset(np.array([0.4, 0.0, 0.2, math.pi, 0.0, 0.0]))
+    cfg = Config()
+    ctrl = AdaptiveAdmittanceController(cfg.controller, cfg.estimator)
+    ctrl.reset(np.array([0.4, 0.0, 0.2, math.pi, 0.0, 0.0]))
+    ff = PathFeedForward(0.1067, ramp, False, t_end)
+    p, R = np.zeros(3), np.zeros((3, 3))
+    path.sample(t, p, R)
+    _, p_ref = ff.reference(path, ctrl, t, p, R)
+    v, a, w, wd = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+    path.sample_rates(t, v, a, w, wd)
+    twin = lead_position(p, v, a, 0.1067 * lead_scale(t, t_end, ramp), path.plane_normal_base,
+                         np.zeros(3))
+    assert p_ref.tolist() == twin.tolist()
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-1.0, 40.0, allow_nan=False), min_size=1, max_size=20),
+       st.sampled_from([0.0, 2.0]), st.sampled_from([1, -1]))
+def test_the_circle_on_floats_equals_numpy_and_a_fresh_path(times, ramp, direction):
+    from ur_surface.config import CircleParams
+    from ur_surface.paths import CirclePath, _smooth_phase
+
+    params = CircleParams(radius=0.05, frequency=0.5, ramp_time=ramp, direction=direction)
+    start = np.array([0.45, -0.1, 0.22, *Rotation.from_euler("xyz", [2.9, 0.3, -0.7]).as_rotvec()])
+    path = CirclePath(params)
+    path.reset(start)
+    R0 = Rotation.from_rotvec(start[3:]).as_matrix()
+    for t in times:
+        p, R = np.zeros(3), np.zeros((3, 3))
+        path.sample(t, p, R)
+        th = _smooth_phase(t, 2.0 * math.pi * 0.5, ramp)
+        twin = (start[:3] + 0.05 * (math.cos(th) - 1.0) * R0[:, 0]
+                + 0.05 * float(direction) * math.sin(th) * R0[:, 1])
+        assert p.tolist() == twin.tolist()
+        np.testing.assert_array_equal(R, R0)
+        rates = [np.zeros(3) for _ in range(4)]
+        path.sample_rates(t, *rates)  # after sample at the same t: its phase reused
+        fresh = CirclePath(params)
+        fresh.reset(start)
+        again = [np.zeros(3) for _ in range(4)]
+        fresh.sample_rates(t, *again)  # computed afresh
+        for x, y in zip(rates, again, strict=True):
+            assert x.tolist() == y.tolist()

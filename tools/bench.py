@@ -24,8 +24,9 @@ group prefixes (``geometry``, ``estimator``, ``controller``, ...), comma-separat
 - ``controller.*``: :class:`AdaptiveAdmittanceController`'s named steps and its whole ``step``;
 - ``live.tick``: the same tick with the live view on (:mod:`ur_surface.live`: server on
   127.0.0.1, its thread publishing at 50 Hz, a Foxglove client subscribed in a child process);
-  with ``tick`` selected too, each tick run is followed by a live.tick run and the live view's
-  cost is the median of the paired differences (issue 13 target: < 2 us on the median);
+  with ``tick`` selected too, each tick run is paired with a live.tick run (in alternating
+  order) and the live view's cost is the median of the paired differences (issue 13 target:
+  < 2 us on the median); the live thread's own CPU time per second is printed too;
 - ``tick``: the whole servo-loop tick of the FOLLOW phase (``ur_surface.loop``: read, guard,
   eq. 2, force limits, estimate, path, Alg. 1-2, admittance, limits, servo_l, watchdog, log
   commit, period bookkeeping), run through :func:`ur_surface.loop.run_session` on an unpaced
@@ -561,12 +562,16 @@ class _LiveBench:
 
     def attach_to_loop(self, loop) -> None:
         self.view.attach(loop.writer)
+        self.t_attach = time.monotonic()
 
     def close(self) -> None:
         self.view.close()  # the client sees the server go and prints what it received
+        wall = time.monotonic() - getattr(self, "t_attach", time.monotonic())
         out, _ = self.client.communicate(timeout=30)
         counts = json.loads(out or "{}")
         TICK_EXTRA["live"] = (self.view.published, counts.get("/tcp_pose", 0))
+        TICK_EXTRA.setdefault("live_cpu", []).append(
+            (self.view.cpu_time, wall, self.view.published))
 
 
 @contextlib.contextmanager
@@ -687,8 +692,11 @@ def main(argv: list[str] | None = None) -> int:
         if paired and n == "live.tick":
             continue
         best: tuple[float, ...] | None = None
-        for _ in range(args.repeat):
-            for case_name in (n, "live.tick") if paired and n == "tick" else (n,):
+        for k in range(args.repeat):
+            # paired runs alternate their order (tick, live / live, tick, ...): a drift of the
+            # machine's speed during a pair does not always favour the same one
+            order = ("tick", "live.tick") if k % 2 == 0 else ("live.tick", "tick")
+            for case_name in order if paired and n == "tick" else (n,):
                 # the baseline just before each run: how fast the machine was at that moment
                 baseline = float(np.median(measure(CASES[BASELINE], args.calls)))
                 us = measure(CASES[case_name], args.calls)
@@ -751,6 +759,13 @@ def _print_live(tick_runs: list[tuple[float, ...]], live_runs: list[tuple[float,
         deltas.append(run[0] - off)
         print(f"{k + 1:4d} {run[0]:10.2f} {run[1]:9.2f} {run[3]:12.1f} {off:12.2f} "
               f"{deltas[-1]:9.2f}")
+    cpu = TICK_EXTRA.get("live_cpu", [])
+    if cpu:
+        per_s = [c / w * 1e3 for c, w, _ in cpu if w > 0]
+        per_row = [c / p * 1e6 for c, _, p in cpu if p > 0]
+        print(f"live view thread: {np.median(per_s):.1f} ms of CPU per second of run "
+              f"(median of {len(per_s)} runs; {np.median(per_row):.0f} us per published row; "
+              "its own thread only, not the SDK's sending threads nor the client)")
     if tick_runs:
         on, off = min(r[0] for r in live_runs), min(r[0] for r in tick_runs)
         d = float(np.median(deltas))

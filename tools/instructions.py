@@ -12,7 +12,9 @@ number of instructions executed does not. The workload runs under ``valgrind --t
   ``callgrind.h`` are there) a tiny helper library, compiled into a temporary directory and
   loaded with ctypes, zeroes the counters at a FOLLOW tick (after ``--warmup`` ticks) and
   dumps them ``--ticks`` ticks later, from the loop's ``on_tick`` hook: exactly the ticks,
-  every thread (the log writer's share included), nothing of start-up or of closing the log.
+  nothing of start-up or of closing the log. The loop's thread is the figure; the other
+  threads' share (the log writer, which flushes every 0.2 s of wall time, so its share per
+  tick grows when valgrind runs slower on a loaded machine) is printed apart.
   ``--method difference`` runs the workload twice (2000 and 6000 ticks) and divides the
   difference by the extra ticks; that also counts what grows with the run's length outside
   the ticks (closing the log compresses every row), so it reads higher;
@@ -94,10 +96,11 @@ void cg_dump(const char *what) { CALLGRIND_DUMP_STATS_AT(what); }
 """
 
 
-def _valgrind(code: str, out_file: str) -> subprocess.CompletedProcess:
+def _valgrind(code: str, out_file: str, *options: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out_file}", "--dump-instr=no",
-         sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=False,
+         *options, sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
+        check=False,
     )
 
 
@@ -124,22 +127,29 @@ def build_marker(directory: Path) -> Path | None:
 
 
 def count_marked(lib: Path, directory: Path, estimator: str | None, warmup: int,
-                 ticks: int) -> int:
-    """Instructions (every thread) of ``ticks`` FOLLOW ticks, between the two markers."""
+                 ticks: int) -> tuple[int, int]:
+    """Instructions of ``ticks`` FOLLOW ticks between the two markers: (the loop's thread,
+    the other threads).
+
+    The other threads' share (the log writer's flushes, every ``log.flush_interval`` of wall
+    time) depends on how fast valgrind ran, so it is reported apart.
+    """
     code = TICK_MARKED.format(tools=str(REPO / "tools"), estimator=estimator, lib=str(lib),
                               warmup=warmup, ticks=ticks)
-    out = directory / "callgrind.out"
-    proc = _valgrind(code, str(out))
+    proc = _valgrind(code, str(directory / "callgrind.out"), "--separate-threads=yes")
     trigger = re.compile(r"^desc: Trigger: Client Request: follow ticks$", re.MULTILINE)
-    dumps = [p for p in directory.glob("callgrind.out*")
-             if trigger.search(p.read_text(errors="replace")[:20000])]
-    if proc.returncode != 0 or len(dumps) != 1:
+    per_thread: dict[int, int] = {}
+    for path in directory.glob("callgrind.out*"):
+        text = path.read_text(errors="replace")
+        if not trigger.search(text[:20000]):
+            continue
+        thread = re.search(r"^thread: (\d+)", text, re.MULTILINE)
+        total = re.search(r"^(?:summary|totals): (\d+)", text, re.MULTILINE)
+        if thread and total:
+            per_thread[int(thread.group(1))] = int(total.group(1))
+    if proc.returncode != 0 or 1 not in per_thread:
         raise SystemExit(f"instructions: the run failed:\n{proc.stderr[-2000:]}")
-    text = dumps[0].read_text(errors="replace")
-    m = re.search(r"^(?:summary|totals): (\d+)", text, re.MULTILINE)
-    if m is None:
-        raise SystemExit(f"instructions: no totals in {dumps[0]}")
-    return int(m.group(1))
+    return per_thread[1], sum(v for k, v in per_thread.items() if k != 1)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -163,11 +173,13 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit("instructions: cannot build the marker library (needs cc and "
                                  "valgrind's callgrind.h); use --method difference")
             if lib is not None:
-                total = count_marked(lib, Path(tmp), args.estimator, args.warmup, args.ticks)
-                print(f"{total / args.ticks / 1e3:.1f} k instructions per FOLLOW tick "
-                      f"(tools/bench.py's tick, {args.estimator or 'config estimator'}; "
-                      f"{args.ticks} ticks between markers, every thread: "
-                      f"{total / 1e9:.3f} G)")
+                loop, others = count_marked(lib, Path(tmp), args.estimator, args.warmup,
+                                            args.ticks)
+                print(f"{loop / args.ticks / 1e3:.1f} k instructions per FOLLOW tick in the "
+                      f"loop's thread (tools/bench.py's tick, "
+                      f"{args.estimator or 'config estimator'}; {args.ticks} ticks between "
+                      f"markers); other threads meanwhile {others / args.ticks / 1e3:.1f} k "
+                      "per tick (the log writer: depends on valgrind's speed)")
                 return 0
         print("instructions: no C compiler: counting by the difference of two runs")
     if args.what == "tick":

@@ -200,7 +200,7 @@ class AdaptiveAdmittanceController:
             self._R_tcp_stale = False
             contact_point_velocity(tcp_speed_base, R, self.contact_offset_tcp, out=out)
         if out is not self.contact_velocity_base:
-            self.contact_velocity_base[:] = out
+            self.contact_velocity_base[...] = out
         return out
 
     def estimate(

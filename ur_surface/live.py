@@ -8,9 +8,13 @@ the newest committed row of the log ring (:meth:`ur_surface.log.LogWriter.latest
 status line does) and publishes it on the topics of :mod:`ur_surface.export.topics` plus
 ``/desired_path`` (``foxglove.PosesInFrame``: the desired poses of the last
 :data:`PATH_SECONDS` s, 10 a second). A message is built only for a topic a client subscribed
-to (nobody watching: next to no work). The servo loop does nothing for it: without ``--live`` no
-thread exists; with it the tick pays only for sharing the interpreter with this thread
-(``python tools/bench.py --only tick,tick.live``).
+to; while no client subscribes to anything (the server tells the view, see
+:class:`_Subscriptions`) the thread only keeps the ``/desired_path`` history, encodes nothing
+and sends nothing. The servo loop does nothing for it: without ``--live`` no thread exists;
+with it the tick pays only for sharing the interpreter with this thread, which wakes
+:data:`DEFAULT_RATE` times a second and holds the interpreter lock for one short burst each
+time (foxglove-sdk encodes and queues a message with the lock held; the sending is done by
+its own threads) (``python tools/bench.py --only tick,live.tick``).
 
 Messages are stamped with the row's wall-clock time (``host_time``). A row is published once:
 when the loop stops committing, the view stops sending. The server offers no capability a
@@ -125,9 +129,11 @@ class LiveView:
             raise LiveError(str(exc)) from None
         self._foxglove = foxglove
         self._context = foxglove.Context()
+        self._subscriptions = _Subscriptions()
         try:
             self._server = foxglove.start_server(name=name, host=host, port=port,
-                                                 context=self._context)
+                                                 context=self._context,
+                                                 server_listener=self._subscriptions)
         except RuntimeError as exc:
             raise LiveError(f"--live: cannot serve on {host}:{port}: {exc}") from None
         self.host = host
@@ -138,6 +144,7 @@ class LiveView:
         self.published = 0  #: rows published so far
         self.failed = 0  #: rows that could not be published
         self.error: BaseException | None = None  #: the first error of the thread, if any
+        self.cpu_time = 0.0  #: CPU time [s] the thread has used (its own, not the server's)
         self._stream = stream
 
     @property
@@ -181,28 +188,65 @@ class LiveView:
 
     # --- the thread ---------------------------------------------------------------------
     def _run(self, source: RowSource, layout: RowLayout) -> None:
+        cpu0 = time.thread_time()
         try:
             feed = _Feed(layout, self._context, self._foxglove, self._interval)
             last_rows = 0
             next_at = time.monotonic()
-            while not self._stop.wait(max(0.0, next_at - time.monotonic())):
+            stop, subscriptions = self._stop, self._subscriptions
+            while not stop.is_set():
+                # a plain sleep: one system call per period (Event.wait with a timeout takes
+                # several, and this thread wakes 50 times a second); close() waits at most
+                # one period for it
+                delay = next_at - time.monotonic()
+                if delay > 0.0:
+                    time.sleep(delay)
                 next_at = max(next_at + self._interval, time.monotonic())
                 rows = source.rows
-                if rows == last_rows:
+                if rows == last_rows or stop.is_set():
                     continue
                 row = source.latest()
                 if row is None:
                     continue
                 last_rows = rows
                 try:
-                    feed.publish(row)
+                    feed.publish(row, watched=subscriptions.active)
                     self.published += 1
                 except Exception as exc:  # a row it cannot show: counted, the view goes on
                     self.failed += 1
                     self.error = self.error or exc
+                self.cpu_time = time.thread_time() - cpu0
             feed.close()
         except Exception as exc:  # never take the run down: the view stops, the run goes on
             self.error = exc
+        self.cpu_time = time.thread_time() - cpu0
+
+
+class _Subscriptions:
+    """The server's listener: how many (client, channel) subscriptions there are.
+
+    Called by foxglove-sdk's threads (with the interpreter lock) when a client subscribes,
+    unsubscribes or disconnects; :attr:`active` tells the live thread whether anybody watches.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._count = 0
+
+    @property
+    def active(self) -> bool:
+        """True while at least one client is subscribed to a channel."""
+        return self._count > 0
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        """A client subscribed to a channel."""
+        with self._lock:
+            self._count += 1
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        """A client unsubscribed from a channel, disconnected, or the channel was closed."""
+        with self._lock:
+            self._count = max(0, self._count - 1)
 
 
 class RowRing:
@@ -261,10 +305,12 @@ class _Feed:
         self._path_channel = (PosesInFrameChannel("/desired_path", context=context)
                               if self._desired is not None else None)
 
-    def publish(self, row: np.ndarray) -> None:
+    def publish(self, row: np.ndarray, watched: bool = True) -> None:
+        """Publish one row (``watched``: some client subscribed; else only keep the path)."""
         host = row[self._i_host] if self._i_host is not None else math.nan
         t_ns = round(float(host) * 1e9) if math.isfinite(host) else time.time_ns()
-        self.publisher.publish(row, t_ns)
+        if watched:
+            self.publisher.publish(row, t_ns)
         if self._path_channel is None:
             return
         self._count += 1
@@ -272,7 +318,7 @@ class _Feed:
             pose = self.publisher.pose(row[self._desired].tolist())
             if pose is not None:
                 self._path.append(pose)
-        if not self._path or not self._path_channel.has_sinks():
+        if not (watched and self._path and self._path_channel.has_sinks()):
             return
         m = self._m
         stamp = m.Timestamp(t_ns // 1_000_000_000, t_ns % 1_000_000_000)

@@ -284,9 +284,9 @@ class Admittance:
             w0x, w0y, w0z = self._ws
             kd = (okc - okf) * (nx * ex + ny * ey + nz * ez) / n2
             yx, yy, yz = okf * ex + kd * nx, okf * ey + kd * ny, okf * ez + kd * nz
+            g0, g1, g2 = _torque_input(mx, my, mz, ex, ey, ez, eta, yx, yy, yz)
             w1x, w1y, w1z, det_o = _aligned_rate(
-                nx, ny, nz, n2, omf, omc, odf, odc, okf, okc, w0x, w0y, w0z,
-                *_torque_input(mx, my, mz, ex, ey, ez, eta, yx, yy, yz), h,
+                nx, ny, nz, n2, omf, omc, odf, odc, okf, okc, w0x, w0y, w0z, g0, g1, g2, h,
             )
         except (TypeError, ValueError, ZeroDivisionError):
             raise ValueError(_ALIGNED_INPUT_ERROR) from None

@@ -111,8 +111,10 @@ def closest_rotvec(
         return rx, ry, rz
     k = (th - 2.0 * math.pi) / th
     ax, ay, az = rx * k, ry * k, rz * k
-    d_main = (rx - px) ** 2 + (ry - py) ** 2 + (rz - pz) ** 2
-    d_alt = (ax - px) ** 2 + (ay - py) ** 2 + (az - pz) ** 2
+    dx, dy, dz = rx - px, ry - py, rz - pz  # squares as products: no pow() call per tick
+    ex, ey, ez = ax - px, ay - py, az - pz
+    d_main = dx * dx + dy * dy + dz * dz
+    d_alt = ex * ex + ey * ey + ez * ez
     if d_alt < d_main:
         return ax, ay, az
     return rx, ry, rz

@@ -38,6 +38,9 @@ class TickSteps:
         """The tick's values, as views into the log's staging row (logging = one row copy)."""
         w = writer
         self.row = w.row
+        #: the same row as a memoryview: a scalar store through it costs about half of numpy's
+        #: ``row[i] = x`` (the log step writes a dozen)
+        self._row_scalars = memoryview(w.row)
         self.state = RobotState(  #: the sample the controller uses (guard output), logged
             tcp_pose_base=w.view("tcp_pose_base"),
             tcp_speed_base=w.view("tcp_speed_base"),
@@ -87,8 +90,9 @@ class TickSteps:
             np.multiply(state.tcp_force_base, self._force_sign, out=self.wrench_ext_base)
         ts = state.timestamp
         dt = ts - self._last_timestamp
-        dt_lo = self._dt_lo
-        self.dt = dt_lo if not dt >= dt_lo else min(dt, self._dt_hi)
+        dt_lo, dt_hi = self._dt_lo, self._dt_hi
+        # clamped to [dt_lo, dt_hi] (NaN: dt_lo); min() spelt out (no builtin call per tick)
+        self.dt = dt_lo if not dt >= dt_lo else (dt_hi if dt_hi < dt else dt)
         self._last_timestamp = ts
         return code
 
@@ -144,7 +148,7 @@ class TickSteps:
         Returns the tick's fault code: ``code``, else a deadline-overrun or log fault found
         here (written into the same row, so the log ends with the cause).
         """
-        r, ctrl, phase = self.row, self.controller, self.phase
+        r, ctrl, phase = self._row_scalars, self.controller, self.phase
         estimator = ctrl.estimator
         i_t, i_host, i_phase, i_fault, i_ctrl, i_est, i_backoff = self._i_tick
         r[i_t] = self.state.timestamp

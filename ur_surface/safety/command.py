@@ -12,6 +12,7 @@ import numpy as np
 
 from ur_surface.faults import FaultCode
 from ur_surface.geometry import (
+    quat_wxyz_from_rotvec,
     quat_wxyz_slerp_toward,
     quat_wxyz_z_axis,
     rotvec_from_quat_wxyz,
@@ -123,7 +124,7 @@ class CommandLimiter:
         if not (self._ready and math.isfinite(sum(t))):
             out[:] = last
             return FaultCode.NONFINITE_COMMAND
-        q_target = _quat_from_rotvec(t)
+        q_target = quat_wxyz_from_rotvec(t[3], t[4], t[5])  # t: floats (tolist)
         if not (q_target[0] == q_target[0] and math.hypot(t[3], t[4], t[5]) <= _MAX_ROTVEC):
             out[:] = last  # NaN quaternion (overflow) or an absurd rotation vector
             return FaultCode.NONFINITE_COMMAND

@@ -18,7 +18,7 @@ from ur_surface.drivers.base import (
     SafetyBit,
 )
 from ur_surface.faults import FaultCode
-from ur_surface.geometry import quat_wxyz_angle
+from ur_surface.geometry import quat_wxyz_angle, quat_wxyz_from_rotvec
 from ur_surface.safety._rotation import _quat_from_rotvec
 from ur_surface.safety.limits import LimitsConfig
 
@@ -155,13 +155,17 @@ class SampleGuard:
         if self._fault:
             self._hold_into(raw, valid_out)
             return self._fault
-        f, v, p, q, qd = _lists(raw)
+        f, v, p = raw.tcp_force_base.tolist(), raw.tcp_speed_base.tolist(), (
+            raw.tcp_pose_base.tolist())
+        q, qd = raw.q.tolist(), raw.qd.tolist()  # (_lists, without the call)
         ts = raw.timestamp
         reason = _nonfinite(f, v, p, q, qd, ts) or self._spike(f, v, p)
         if not reason:
-            reason = self._timestamp(ts)
-            if not reason and ts > self._ts:
+            if ts > self._ts:  # the usual case: advancing (then the force must live)
+                self._stale_count = 0
                 reason = self._frozen(f)
+            else:
+                reason = self._timestamp(ts)
             if reason:
                 self._fault = reason
                 self._hold_into(raw, valid_out)
@@ -241,7 +245,7 @@ class SampleGuard:
         d0, d1, d2 = p[0] - lp[0], p[1] - lp[1], p[2] - lp[2]
         if d0 * d0 + d1 * d1 + d2 * d2 > s_pos:
             return FaultCode.SPIKE_POSE
-        self._quat_new = q_new = _quat_from_rotvec(p)  # kept for _accept
+        self._quat_new = q_new = quat_wxyz_from_rotvec(p[3], p[4], p[5])  # kept for _accept
         if not quat_wxyz_angle(self._quat, q_new) <= self._lim.spike_rotation:
             return FaultCode.SPIKE_POSE
         return _NONE
