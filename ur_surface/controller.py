@@ -140,8 +140,9 @@ class AdaptiveAdmittanceController:
 
     @property
     def R_d_base(self) -> np.ndarray:  # noqa: N802 (the project's frame naming)
-        """Desired orientation (3, 3) after the last :meth:`align` (Algorithm 1), base frame
-        (a new array; the tick keeps it as the quaternion :attr:`q_d_wxyz`).
+        """Desired orientation (3, 3) after the last :meth:`align` (Algorithm 1), base frame.
+
+        A new array; the tick keeps it as the quaternion :attr:`q_d_wxyz`.
         """
         return matrix_from_quat_wxyz(self.q_d_wxyz)
 
@@ -233,8 +234,9 @@ class AdaptiveAdmittanceController:
 
     @property
     def gains(self) -> tuple[np.ndarray, ...]:
-        """Aligned gain matrices (3, 3) ``Mp, Dp, Kp, Mo, Do, Ko`` for the current ``n_hat``
-        (Algorithm 2: ``X = x_free (I - n n^T) + x_contact n n^T``), base frame. Built when
+        """Aligned gain matrices (3, 3) ``Mp, Dp, Kp, Mo, Do, Ko`` for the current ``n_hat``.
+
+        Algorithm 2: ``X = x_free (I - n n^T) + x_contact n n^T``, base frame. Built when
         read; the tick uses the same gains through :meth:`Admittance.step_aligned`.
         """
         n = self.estimator.normal
