@@ -239,3 +239,29 @@ def test_a_log_that_never_followed_says_so_with_the_runs_message():
     with pytest.raises(ValueError, match=r"never reached the follow phase \(stopped in phase "
                                          r"APPROACH: NO_CONTACT\)"):
         report.run_errors(log)
+
+
+def test_a_run_that_stopped_on_a_fault_says_so_in_the_contact_table():
+    """A faulted run's rows cover only the ticks before the fault: the report says which."""
+    clean = report.run_errors(_synthetic()).row()
+    assert clean.ended is None
+    log = _synthetic()
+    log.meta.update(fault=43, message="stopped in phase FOLLOW: TILT: the tool z-axis tilted")
+    row = report.run_errors(log).row()
+    assert row.ended == log.meta["message"]
+    assert row.follow_s == pytest.approx((2000 - 1) * DT)
+    text = report.format_contact_table([clean, row])
+    faulted = [line for line in text.splitlines() if "TILT" in line]
+    assert len(faulted) == 1
+    assert f"after {row.follow_s:.2f} s of following" in faulted[0]
+
+
+def test_a_faulted_run_is_named_with_its_fault_in_the_legends():
+    from ur_surface.report import plotting
+
+    log = _synthetic()
+    log.meta.update(fault=43, message="stopped in phase FOLLOW: TILT: the tool z-axis tilted")
+    run = report.run_errors(log)
+    assert plotting.name(run, [run]).endswith(f", TILT after {run.t[-1]:.1f} s")
+    clean = report.run_errors(_synthetic())
+    assert "after" not in plotting.name(clean, [clean])

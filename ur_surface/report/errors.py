@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ur_surface.controller import ControllerStatus
+from ur_surface.faults import lookup
 from ur_surface.report.logs import (
     COLUMNS,
     LoadedLog,
@@ -91,6 +92,8 @@ class TableRow:
     refused_ticks: int = 0  #: ticks the estimator refused the sample
     normal_end_base: tuple[float, float, float] | None = None  #: n_hat at the end, base
     estimate_moved_deg: float | None = None  #: its angle from the initial guess [deg]
+    ended: str | None = None  #: how a run that stopped on a fault ended (the log's message)
+    follow_s: float = 0.0  #: seconds of following the row covers [s]
 
 
 @dataclass(frozen=True)
@@ -119,6 +122,8 @@ class RunErrors:
     held: np.ndarray | None = None  #: (N,) bool, estimate held (no excitation)
     refused_ticks: int = 0  #: ticks the estimator refused the sample
     config: RunConfig | None = None  #: what the run's config says
+    ended: str | None = None  #: how a run that stopped on a fault ended (None: no fault)
+    fault_name: str | None = None  #: that fault's name, e.g. "TILT"
 
     def row(self) -> TableRow:
         """The run's row of Table III."""
@@ -139,6 +144,8 @@ class RunErrors:
             turn_rate_mean_deg_s=_stat(self.turn_rate_deg_s, np.mean),
             held_ticks=int(np.sum(self.held)) if self.held is not None else 0,
             refused_ticks=self.refused_ticks,
+            ended=self.ended,
+            follow_s=float(self.t[-1]) if self.t.size else 0.0,
             **self._estimate_end(),
         )
 
@@ -208,8 +215,29 @@ def run_errors(
         along_path_lag_mm=along_path_lag(tcp_m, des_m, plane, t) * 1e3,
         path_speed=_median(np.linalg.norm(velocity(des_m, t), axis=1)),
         config=run_config(log, plate_moved=plate is not None or _sim_experiment(log)),
+        ended=_fault_message(log),
+        fault_name=_fault_name(log),
         **_contact_measures(log, mask, t, n_est, tcp6),
     )
+
+
+def _fault_message(log: LoadedLog) -> str | None:
+    """The log's closing message if the run stopped on a fault, else None."""
+    fault, message = log.meta.get("fault"), log.meta.get("message")
+    if not isinstance(fault, int) or fault == 0:
+        return None
+    return message if isinstance(message, str) and message else f"fault {fault}"
+
+
+def _fault_name(log: LoadedLog) -> str | None:
+    """The name of the fault the run stopped on (``ur_surface.faults``), else None."""
+    fault = log.meta.get("fault")
+    if not isinstance(fault, int) or fault == 0:
+        return None
+    try:
+        return lookup(fault).name
+    except (KeyError, ValueError):
+        return f"fault {fault}"
 
 
 def _follow_mask(log: LoadedLog) -> np.ndarray:

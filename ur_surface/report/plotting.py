@@ -69,8 +69,11 @@ def _stable_index(label: str) -> int:
 def name(run: RunErrors, runs: Sequence[RunErrors]) -> str:
     """Legend name: the estimator, with the log's stem when two runs share an estimator."""
     same = sum(r.label == run.label for r in runs) > 1
-    return f"{display_name(run.label)} ({run.stem})" if same and run.stem else display_name(
+    base = f"{display_name(run.label)} ({run.stem})" if same and run.stem else display_name(
         run.label)
+    if run.fault_name and run.t.size:
+        base += f", {run.fault_name} after {float(run.t[-1]):.1f} s"
+    return base
 
 
 def figure_prefix(runs: Sequence[RunErrors]) -> str:
@@ -118,7 +121,8 @@ def subtitle(runs: Sequence[RunErrors], caption: str = "") -> str:
     elif runs and all(r.truth is None for r in runs):
         parts.append("surface motion unknown")
     if cfg is not None:
-        parts.append(f"feed-forward {cfg.feedforward_time:g} s" if cfg.feedforward_time > 0
+        parts.append(f"feed-forward {1e3 * cfg.feedforward_time:.1f} ms"
+                     if cfg.feedforward_time > 0
                      else "feed-forward off")
     parts.extend(_gains(r) for r in _unique_labels(runs))
     return _wrap(parts, 110)

@@ -93,6 +93,10 @@ def format_contact_table(rows: Sequence[TableRow]) -> str:
             n = ", ".join(f"{round(v, 4) + 0.0:.4f}" for v in r.normal_end_base)  # no -0.0
             lines.append(f"{r.run or r.estimator}: estimated normal at the end [{n}] (base)"
                          f"{moved}")
+    for r in rows:
+        if r.ended:
+            lines.append(f"{r.run or r.estimator}: {r.ended}, after {r.follow_s:.2f} s of "
+                         "following; its rows cover only that time")
     return "\n".join(lines)
 
 
