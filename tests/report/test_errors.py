@@ -241,12 +241,19 @@ def test_a_log_that_never_followed_says_so_with_the_runs_message():
         report.run_errors(log)
 
 
+
+def _faulted() -> LoadedLog:
+    """A synthetic log of a run that stopped on TILT (43) while following."""
+    log = _synthetic()
+    log.meta.update(fault=43, message="stopped in phase FOLLOW: TILT: the tool z-axis tilted")
+    return log
+
+
 def test_a_run_that_stopped_on_a_fault_says_so_in_the_contact_table():
     """A faulted run's rows cover only the ticks before the fault: the report says which."""
     clean = report.run_errors(_synthetic()).row()
     assert clean.ended is None
-    log = _synthetic()
-    log.meta.update(fault=43, message="stopped in phase FOLLOW: TILT: the tool z-axis tilted")
+    log = _faulted()
     row = report.run_errors(log).row()
     assert row.ended == log.meta["message"]
     assert row.follow_s == pytest.approx((2000 - 1) * DT)
@@ -259,9 +266,7 @@ def test_a_run_that_stopped_on_a_fault_says_so_in_the_contact_table():
 def test_a_faulted_run_is_named_with_its_fault_in_the_legends():
     from ur_surface.report import plotting
 
-    log = _synthetic()
-    log.meta.update(fault=43, message="stopped in phase FOLLOW: TILT: the tool z-axis tilted")
-    run = report.run_errors(log)
+    run = report.run_errors(_faulted())
     assert plotting.name(run, [run]).endswith(f", TILT after {run.t[-1]:.1f} s")
     clean = report.run_errors(_synthetic())
     assert "after" not in plotting.name(clean, [clean])
