@@ -175,3 +175,39 @@ def test_estimate_is_held_while_the_force_builds_up(session) -> None:
     n = log.vector("normal_est")[settle]
     assert settle.any()
     assert np.array_equal(n, np.broadcast_to(n[0], n.shape))
+
+
+class _StopShowsLate:
+    """A driver stand-in whose state shows a protective stop only from its third read."""
+
+    class servo:  # noqa: N801 (the Driver attribute's name)
+        period = 0.002
+
+    def __init__(self, reads_before_stop: int | None) -> None:
+        self.reads = 0
+        self.reads_before_stop = reads_before_stop
+
+    def read_state(self, out):
+        from ur_surface.drivers.base import SafetyBit
+
+        self.reads += 1
+        stopped = (self.reads_before_stop is not None
+                   and self.reads > self.reads_before_stop)
+        out.safety_status_bits = int(SafetyBit.PROTECTIVE_STOP if stopped else SafetyBit.NORMAL)
+        return out
+
+
+def test_a_rejected_servol_is_named_by_the_stop_that_shows_right_after():
+    from types import SimpleNamespace
+
+    from ur_surface.faults import FaultCode
+    from ur_surface.loop.session import _rejection_cause
+
+    loop = SimpleNamespace(fault=int(FaultCode.SERVO_REJECTED))
+    late = _StopShowsLate(reads_before_stop=2)
+    assert _rejection_cause(loop, late, FaultCode.SERVO_REJECTED) == FaultCode.PROTECTIVE_STOP
+    assert loop.fault == FaultCode.PROTECTIVE_STOP and late.reads == 3
+    never = _StopShowsLate(reads_before_stop=None)  # the state never shows a cause
+    assert _rejection_cause(loop, never, FaultCode.SERVO_REJECTED) == FaultCode.SERVO_REJECTED
+    other = _StopShowsLate(reads_before_stop=0)  # other faults are not re-read
+    assert _rejection_cause(loop, other, FaultCode.TILT) == FaultCode.TILT and other.reads == 0

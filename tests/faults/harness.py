@@ -285,7 +285,10 @@ def check_safe_stop(run: Run, code: int, exit_code: int = 1) -> int:
         assert all(after.index(e) < i_stop for e in sent) and len(sent) <= 1
     else:
         assert not sent, f"motion command after detection: {[e.name for e in sent]}"
-    assert "tick" not in names[1:] and names.count("read") <= 1, names  # no further tick
+    # no further tick; after the stop only state reads (a rejected servoL's cause, see
+    # ur_surface.loop.session._rejection_cause)
+    assert "tick" not in names[1:] and names[:i_stop].count("read") <= 1, names
+    assert not [n for n in names[i_stop:] if n in MOTION], names
     assert all(e.tick == d for e in after[: i_stop + 1])
     assert "stop_script" in names[i_stop:], names
     for e in drv.commands():  # every command ever sent was finite

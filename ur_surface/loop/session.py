@@ -13,12 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from ur_surface.config import Config, dump_yaml
-from ur_surface.drivers.base import ConnectionLostError, Driver
+from ur_surface.drivers.base import ConnectionLostError, Driver, DriverError, RobotState
 from ur_surface.faults import FaultCode, LoopFault, describe, exit_status
 from ur_surface.log import TICK_COLUMNS, LogWriter
 from ur_surface.loop.servo import ServoLoop, TickHook
 from ur_surface.loop.signals import StopInterrupt, StopRequest, handle_stop_signals
 from ur_surface.phases import Phase
+from ur_surface.safety import check_robot_status
 
 __all__ = ["SessionResult", "log_stem", "run_session"]
 
@@ -81,6 +82,7 @@ def run_session(
     t_run = time.perf_counter()
     try:
         code, detail = _run_phases(loop, signals, on_start)
+        code = _rejection_cause(loop, driver, code)
     finally:
         driver.stop()
         run_time = time.perf_counter() - t_run
@@ -156,6 +158,37 @@ def _run_phases(
         return FaultCode.CONNECTION_LOST, ""
     except Exception as exc:  # a bug: the arm must still stop and the log close
         return LoopFault.EXCEPTION, f"{type(exc).__name__}: {exc}"
+
+
+#: [s] how long a rejected servoL waits for the stop that caused it to show in the state
+REJECTION_CAUSE_WAIT = 0.05
+
+
+def _rejection_cause(loop: ServoLoop, driver: Driver, code: int) -> int:
+    """The stop behind a rejected servoL, if the state shows it within a few samples.
+
+    A protective, safeguard or emergency stop pauses the control script, so the next servoL
+    is rejected, sometimes before the sample that carries the stop's own status bits has
+    arrived. The arm is already stopped; re-reading the state for up to
+    :data:`REJECTION_CAUSE_WAIT` s names the real cause (the fault codes' order of severity).
+    Any other ``code`` is returned unchanged.
+    """
+    if code != FaultCode.SERVO_REJECTED:
+        return code
+    state = RobotState()
+    deadline = time.monotonic() + REJECTION_CAUSE_WAIT
+    while True:
+        try:
+            cause = check_robot_status(driver.read_state(state))
+        except (ConnectionLostError, DriverError):
+            return code
+        if cause or time.monotonic() >= deadline:
+            break
+        time.sleep(driver.servo.period)
+    if cause:
+        loop.fault = int(cause)
+        return cause
+    return code
 
 
 def _finish(loop: ServoLoop, code: int, detail: str) -> str:

@@ -215,29 +215,22 @@ def run_errors(
         along_path_lag_mm=along_path_lag(tcp_m, des_m, plane, t) * 1e3,
         path_speed=_median(np.linalg.norm(velocity(des_m, t), axis=1)),
         config=run_config(log, plate_moved=plate is not None or _sim_experiment(log)),
-        ended=_fault_message(log),
-        fault_name=_fault_name(log),
+        **_fault(log),
         **_contact_measures(log, mask, t, n_est, tcp6),
     )
 
 
-def _fault_message(log: LoadedLog) -> str | None:
-    """The log's closing message if the run stopped on a fault, else None."""
+def _fault(log: LoadedLog) -> dict[str, str]:
+    """``ended`` (the log's closing message) and ``fault_name`` if the run stopped on a fault."""
     fault, message = log.meta.get("fault"), log.meta.get("message")
     if not isinstance(fault, int) or fault == 0:
-        return None
-    return message if isinstance(message, str) and message else f"fault {fault}"
-
-
-def _fault_name(log: LoadedLog) -> str | None:
-    """The name of the fault the run stopped on (``ur_surface.faults``), else None."""
-    fault = log.meta.get("fault")
-    if not isinstance(fault, int) or fault == 0:
-        return None
+        return {}
     try:
-        return lookup(fault).name
+        name = lookup(fault).name
     except (KeyError, ValueError):
-        return f"fault {fault}"
+        name = f"fault {fault}"
+    return {"ended": message if isinstance(message, str) and message else name,
+            "fault_name": name}
 
 
 def _follow_mask(log: LoadedLog) -> np.ndarray:
