@@ -126,7 +126,56 @@ def run_job(
     SIGINT / SIGTERM stop the session (main thread only). ``on_start``: called with the servo
     loop before its first phase (``run_session``'s hook; e.g. the live view).
     """
-    from ur_surface.loop import StopRequest, run_session
+    from ur_surface.loop import run_session
+
+    cell = _set_up(job, progress, stop_event)
+    t_world0 = cell.world.t
+    t_run = time.perf_counter()
+    cpu_run = time.process_time()
+    try:
+        result = run_session(
+            cell.cfg, cell.follower, log_dir=cell.out, log_name=cell.stem, on_tick=cell.on_tick,
+            on_start=on_start, stop=cell.stop, handle_signals=handle_signals,
+            meta={"scenario": job.scenario, "role": "follower",
+                  "world": "ur_surface_sim.experiment"},
+        )
+    finally:
+        wall = time.perf_counter() - t_run
+        cpu = time.process_time() - cpu_run
+        plate_log_path = _end_plate(cell.runner, cell.cfg)
+        cell.follower.close()
+        cell.plate_driver.close()
+    if progress is not None:
+        progress(job.index, cell.total, cell.total)
+    return JobResult(
+        job=job, log_path=str(result.log_path) if result.log_path else None,
+        plate_log_path=str(plate_log_path), exit_code=result.exit_code, message=result.message,
+        plate_message=cell.runner.message or cell.runner.status.value,
+        plate_status=cell.runner.status.value, sim_time=cell.world.t - t_world0,
+        wall_time=wall, cpu_time=cpu, ticks=result.ticks, setup_time=cell.setup_time,
+    )
+
+
+@dataclass
+class _Cell:
+    """One run's simulated cell, ready to run: its world, both robots' drivers, the hooks."""
+
+    cfg: Any  #: the run's config (:func:`_job_config`)
+    out: Path  #: where both logs go
+    stem: str  #: the follower's log name (``<scenario>_<estimator>``)
+    world: Any  #: the World both robots live in
+    follower: Any  #: the follower's MockDriver (it advances the world)
+    plate_driver: Any  #: the plate robot's MockDriver
+    runner: Any  #: the plate robot's PlateRunner (its log started)
+    total: float  #: expected servo time of the follower [s] (progress)
+    stop: Any  #: the session's StopRequest
+    on_tick: Callable[[Any], None]  #: the follower loop's per-tick hook (:func:`_lock_step`)
+    setup_time: float  #: wall time to build all this [s]
+
+
+def _set_up(job: Job, progress: ProgressFn | None, stop_event: Any) -> _Cell:
+    """Build the run's cell: config, out folder, world, drivers, the plate's runner, the hook."""
+    from ur_surface.loop import StopRequest
     from ur_surface_sim.mock_driver import MockDriver
     from ur_surface_sim.world import World
 
@@ -143,39 +192,8 @@ def run_job(
     total = session_duration(cfg)
     stop = StopRequest()
     on_tick = _lock_step(job, runner, total, progress, stop_event, stop)
-    setup_time = time.perf_counter() - t_setup
-    t_world0 = world.t
-    t_run = time.perf_counter()
-    cpu_run = time.process_time()
-    try:
-        result = run_session(
-            cfg, follower, log_dir=out, log_name=stem, on_tick=on_tick, on_start=on_start,
-            stop=stop, handle_signals=handle_signals,
-            meta={"scenario": job.scenario, "role": "follower",
-                  "world": "ur_surface_sim.experiment"},
-        )
-    finally:
-        wall = time.perf_counter() - t_run
-        cpu = time.process_time() - cpu_run
-        plate_log_path = _end_plate(runner, cfg)
-        follower.close()
-        plate_driver.close()
-    if progress is not None:
-        progress(job.index, total, total)
-    return JobResult(
-        job=job,
-        log_path=str(result.log_path) if result.log_path else None,
-        plate_log_path=str(plate_log_path),
-        exit_code=result.exit_code,
-        message=result.message,
-        plate_message=runner.message or runner.status.value,
-        plate_status=runner.status.value,
-        sim_time=world.t - t_world0,
-        wall_time=wall,
-        cpu_time=cpu,
-        ticks=result.ticks,
-        setup_time=setup_time,
-    )
+    return _Cell(cfg, out, stem, world, follower, plate_driver, runner, total, stop, on_tick,
+                 setup_time=time.perf_counter() - t_setup)
 
 
 def _job_config(job: Job) -> Any:

@@ -101,40 +101,50 @@ def run_jobs(jobs: Sequence[Job], n_procs: int, show_progress: bool = True,
     q = ctx.Queue()
     stop_runs = ctx.Event()
     stop = threading.Event()
-
-    def pump() -> None:
-        while not stop.is_set():
-            try:
-                item = q.get(timeout=0.1)
-            except queue.Empty:
-                continue
-            except (EOFError, OSError):
-                return
-            if bar is not None:
-                bar.update(*item)
-
-    thread = threading.Thread(target=pump, name="progress", daemon=True)
+    thread = threading.Thread(target=_pump, args=(q, bar, stop), name="progress", daemon=True)
     thread.start()
     try:
-        with ProcessPoolExecutor(n_procs, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(q, stop_runs)) as pool:
-            futures = [pool.submit(_run_job_in_worker, job) for job in jobs]
-            try:
-                return [f.result() for f in futures]
-            except KeyboardInterrupt:
-                stop_runs.set()  # running sessions stop within STOP_POLL_TICKS ticks
-                for f in futures:
-                    f.cancel()
-                raise RunsInterruptedError(130) from None
-            except BaseException:
-                stop_runs.set()
-                for f in futures:
-                    f.cancel()
-                raise
+        return _run_in_pool(jobs, n_procs, ctx, q, stop_runs)
     finally:
         stop.set()
         thread.join(timeout=1.0)
         _drain(q, bar)
+
+
+def _pump(q: Any, bar: ProgressBar | None, stop: threading.Event) -> None:
+    """Show the workers' progress updates until ``stop`` is set (the progress thread)."""
+    while not stop.is_set():
+        try:
+            item = q.get(timeout=0.1)
+        except queue.Empty:
+            continue
+        except (EOFError, OSError):
+            return
+        if bar is not None:
+            bar.update(*item)
+
+
+def _run_in_pool(jobs: Sequence[Job], n_procs: int, ctx: Any, q: Any, stop_runs: Any
+                 ) -> list[JobResult]:
+    """:func:`run_jobs` on ``n_procs`` worker processes; any way out stops and cancels them."""
+    with ProcessPoolExecutor(n_procs, mp_context=ctx, initializer=_init_worker,
+                             initargs=(q, stop_runs)) as pool:
+        futures = [pool.submit(_run_job_in_worker, job) for job in jobs]
+        try:
+            return [f.result() for f in futures]
+        except KeyboardInterrupt:
+            _cancel(futures, stop_runs)
+            raise RunsInterruptedError(130) from None
+        except BaseException:
+            _cancel(futures, stop_runs)
+            raise
+
+
+def _cancel(futures: list[Any], stop_runs: Any) -> None:
+    """Stop the running sessions (within STOP_POLL_TICKS ticks) and cancel the queued ones."""
+    stop_runs.set()
+    for f in futures:
+        f.cancel()
 
 
 def _run_in_process(jobs: Sequence[Job], bar: ProgressBar | None,

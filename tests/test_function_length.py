@@ -20,17 +20,11 @@ KNOWN: dict[str, str] = {
         "hot path, solves unrolled on floats; its NumPy reference is named above it",
     "ur_surface/safety/command.py::CommandLimiter.limit": "hot path (per-tick limits, unrolled)",
     "ur_surface/estimators/base.py::Estimator.update": "per-tick input checks, in order",
-    "ur_surface/loop/session.py::run_session": "the session's ways out, in work (tick)",
     "ur_surface/commands/run.py::main": "command entry, shared file",
     "ur_surface/commands/sim.py::main": "command entry, shared file",
     "ur_surface/commands/identify.py::main": "command entry",
     "ur_surface/commands/fake_robot.py::main": "command entry",
     "ur_surface/commands/teach.py::main": "command entry",
-    "sim/job.py::run_job": "one run's set-up and ways out, already cut into named steps",
-    "sim/parallel.py::run_jobs": "process pool and its interruption",
-    "sim/fake_controller/dashboard.py::answer": "one branch per dashboard command",
-    "sim/fake_controller/app.py::run_fake": "the fake controller's start-up",
-    "sim/tune/study.py::run_study": "the study's set-up and reporting",
 }
 
 

@@ -147,15 +147,8 @@ def run_fake(
         server.stop()
 
     old = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    where = ", ".join(f"{name} at {addr}" for name, addr in addresses.items())
-    print(
-        f"fake-robot ready: {where} (RTDE {RTDE_PORT}, dashboard {DASHBOARD_PORT}, "
-        f"script {SCRIPT_PORT}), {frequency:g} Hz",
-        flush=True,
-    )
-    gc.collect()
-    gc.freeze()  # the world's long-lived objects are never scanned again
-    gc.callbacks.append(_gc_timer(log))
+    _announce(addresses, frequency)
+    _freeze_gc(log)
     try:
         stats = server.run(duration)
     finally:
@@ -167,3 +160,20 @@ def run_fake(
         f"{stats.skipped_cycles} skipped, {stats.packages_sent} packages sent"
     )
     return stats
+
+
+def _announce(addresses: dict[str, str], frequency: float) -> None:
+    """Print the ready line: the robots, their addresses and ports, the frequency."""
+    where = ", ".join(f"{name} at {addr}" for name, addr in addresses.items())
+    print(
+        f"fake-robot ready: {where} (RTDE {RTDE_PORT}, dashboard {DASHBOARD_PORT}, "
+        f"script {SCRIPT_PORT}), {frequency:g} Hz",
+        flush=True,
+    )
+
+
+def _freeze_gc(log: Callable[[str], None]) -> None:
+    """Collect once and freeze what is alive; from now on a slow collection is logged."""
+    gc.collect()
+    gc.freeze()  # the world's long-lived objects are never scanned again
+    gc.callbacks.append(_gc_timer(log))

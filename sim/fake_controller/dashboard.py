@@ -8,6 +8,8 @@ PolyScope 5's wording, which the client parses (``Stopped``, ``true``, a version
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ur_surface.drivers.base import RobotMode, RuntimeState, SafetyBit
 from ur_surface.robot_models import DEFAULT_MODEL, dashboard_name
 from ur_surface_sim.fake_controller.controller import FakeRobot
@@ -40,73 +42,107 @@ def _safety_name(bits: int) -> str:
     return "NORMAL"
 
 
+def _robot_model(robot: FakeRobot) -> str:
+    """The simulated arm's model (``robot.model``) as the dashboard names it."""
+    arm = getattr(robot.backend, "arm", None)
+    return dashboard_name(getattr(arm, "model", DEFAULT_MODEL))
+
+
+def _stop(robot: FakeRobot) -> str:
+    """Stop a running or paused program."""
+    if robot.program_running or robot.runtime_state == int(RuntimeState.PAUSED):
+        robot.stop_program("dashboard stop")
+        return "Stopped"
+    return "Failed to execute: stop"
+
+
+def _power_off(robot: FakeRobot) -> str:
+    """Power the arm off."""
+    robot.power_off()
+    return "Powering off"
+
+
+def _unlock_protective_stop(robot: FakeRobot) -> str:
+    """Release a protective stop once the arm is at rest."""
+    if robot.unlock_protective_stop():
+        return "Protective stop releasing"
+    return "Cannot unlock protective stop until the arm is at rest"
+
+
+def _robot_mode(robot: FakeRobot) -> str:
+    """The robot mode's name."""
+    return f"Robotmode: {RobotMode(robot.sample.robot_mode).name}"
+
+
+def _safety_mode(robot: FakeRobot) -> str:
+    """The safety mode's name."""
+    return f"Safetymode: {_safety_name(robot.sample.safety_status_bits)}"
+
+
+def _safety_status(robot: FakeRobot) -> str:
+    """The safety status's name (the same names as the safety mode)."""
+    return f"Safetystatus: {_safety_name(robot.sample.safety_status_bits)}"
+
+
+def _program_state(robot: FakeRobot) -> str:
+    """The program's runtime state and the loaded program (always ur_rtde's)."""
+    name = _RUNTIME_NAMES.get(RuntimeState(robot.runtime_state), "STOPPED")
+    return f"{name} rtde_control"
+
+
+def _running(robot: FakeRobot) -> str:
+    """Whether a program runs."""
+    return f"Program running: {str(robot.program_running).lower()}"
+
+
+#: request (lower case) -> (reply, close the connection after); replies that read nothing
+_FIXED_REPLIES: dict[str, tuple[str, bool]] = {
+    "polyscopeversion": (POLYSCOPE_VERSION, False),
+    "version": ("Version: 5.15.0", False),
+    "get serial number": (SERIAL_NUMBER, False),
+    "is in remote control": ("true", False),
+    "pause": ("Failed to execute: pause", False),
+    "play": ("Failed to execute: play", False),
+    "power on": ("Powering on", False),
+    "brake release": ("Brake releasing", False),
+    "close safety popup": ("closing safety popup", False),
+    "close popup": ("closing popup", False),
+    "restart safety": ("Restarting safety", False),
+    "get loaded program": ("Loaded program: <unnamed>", False),
+    "isprogramsaved": ("true <unnamed>", False),
+    "get operational mode": ("NONE", False),
+    "quit": ("Disconnected", True),
+    "shutdown": ("Shutting down", True),
+}
+
+#: request (lower case) -> the reply from the robot's state (the connection stays open)
+_HANDLERS: dict[str, Callable[[FakeRobot], str]] = {
+    "get robot model": _robot_model,
+    "stop": _stop,
+    "power off": _power_off,
+    "unlock protective stop": _unlock_protective_stop,
+    "robotmode": _robot_mode,
+    "safetymode": _safety_mode,
+    "safetystatus": _safety_status,
+    "programstate": _program_state,
+    "running": _running,
+}
+
+
 def answer(robot: FakeRobot, line: str) -> tuple[str, bool]:
     """Reply to one dashboard request; the bool says whether to close the connection after."""
     cmd = line.strip()
     low = cmd.lower()
-    if low == "polyscopeversion":
-        return POLYSCOPE_VERSION, False
-    if low == "version":
-        return "Version: 5.15.0", False
-    if low == "get serial number":
-        return SERIAL_NUMBER, False
-    if low == "get robot model":  # the simulated arm's model (robot.model)
-        arm = getattr(robot.backend, "arm", None)
-        return dashboard_name(getattr(arm, "model", DEFAULT_MODEL)), False
-    if low == "is in remote control":
-        return "true", False
-    if low == "stop":
-        if robot.program_running or robot.runtime_state == int(RuntimeState.PAUSED):
-            robot.stop_program("dashboard stop")
-            return "Stopped", False
-        return "Failed to execute: stop", False
-    if low == "pause":
-        return "Failed to execute: pause", False
-    if low == "play":
-        return "Failed to execute: play", False
-    if low == "power on":
-        return "Powering on", False
-    if low == "power off":
-        robot.power_off()
-        return "Powering off", False
-    if low == "brake release":
-        return "Brake releasing", False
-    if low == "unlock protective stop":
-        if robot.unlock_protective_stop():
-            return "Protective stop releasing", False
-        return "Cannot unlock protective stop until the arm is at rest", False
-    if low == "close safety popup":
-        return "closing safety popup", False
-    if low == "close popup":
-        return "closing popup", False
+    fixed = _FIXED_REPLIES.get(low)
+    if fixed is not None:
+        return fixed
+    handler = _HANDLERS.get(low)
+    if handler is not None:
+        return handler(robot), False
     if low.startswith("popup"):
         return "showing popup", False
-    if low == "restart safety":
-        return "Restarting safety", False
-    if low == "robotmode":
-        return f"Robotmode: {RobotMode(robot.sample.robot_mode).name}", False
-    if low in ("safetymode", "safetystatus"):
-        word = "Safetymode" if low == "safetymode" else "Safetystatus"
-        return f"{word}: {_safety_name(robot.sample.safety_status_bits)}", False
-    if low == "programstate":
-        name = _RUNTIME_NAMES.get(RuntimeState(robot.runtime_state), "STOPPED")
-        return f"{name} rtde_control", False
-    if low == "running":
-        return f"Program running: {str(robot.program_running).lower()}", False
-    if low == "get loaded program":
-        return "Loaded program: <unnamed>", False
-    if low == "isprogramsaved":
-        return "true <unnamed>", False
-    if low == "get operational mode":
-        return "NONE", False
-    if low == "is in remote control":
-        return "true", False
     if low.startswith("fake "):
         return _fake_command(robot, cmd[5:].strip()), False
-    if low == "quit":
-        return "Disconnected", True
-    if low == "shutdown":
-        return "Shutting down", True
     return f"could not understand: '{cmd}'", False
 
 

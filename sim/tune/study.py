@@ -180,8 +180,6 @@ def run_study(
     trials this process ran. Raises KeyboardInterrupt after stopping the running trials (they
     are told as failed, reason "interrupted").
     """
-    import optuna
-
     dists = _distributions(setup.params)
     ctx = mp.get_context("spawn")
     stop = ctx.Event()
@@ -210,12 +208,19 @@ def run_study(
                 pool.shutdown(wait=False, cancel_futures=True)
                 pool = new_pool()
     except KeyboardInterrupt:
-        stop.set()  # running simulations stop within 0.1 s of simulated time
-        for fut, trial in running.items():
-            fut.cancel()
-            trial.set_user_attr("fault", "interrupted")
-            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        _interrupt(study, running, stop)
         raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         sys.stderr.flush()
+
+
+def _interrupt(study, running: dict, stop) -> None:
+    """Stop the running trials and tell them as failed (reason "interrupted")."""
+    import optuna
+
+    stop.set()  # running simulations stop within 0.1 s of simulated time
+    for fut, trial in running.items():
+        fut.cancel()
+        trial.set_user_attr("fault", "interrupted")
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)

@@ -86,37 +86,13 @@ def run_session(
     finally:
         driver.stop()
         run_time = time.perf_counter() - t_run
-    message = _finish(loop, code, detail)
-    if loop.speed_scaled_ticks:  # limits.speed_scaling_action: warn
-        t, s = loop.speed_scaled_first
-        message += (f"; warning: speed_scaling below 1 on {loop.speed_scaled_ticks} following "
-                    f"ticks (first {s:.2f} at t = {t:.2f} s)")
-    t_close = time.perf_counter()
-    log_path = writer.close(
-        {
-            "fault": int(code),
-            "message": message,
-            "ticks": loop.ticks,
-            "deadline_misses": loop.deadline_misses,
-            "held_samples": loop.guard.held_total,
-            "speed_scaled_ticks": loop.speed_scaled_ticks,
-            "realtime": loop.realtime,
-        }
-    )
-    log_close_time = time.perf_counter() - t_close
+    message = _with_speed_warning(loop, _finish(loop, code, detail))
+    log_path, log_close_time = _close_log(writer, loop, code, message)
     return SessionResult(
-        exit_code=exit_status(code) if code else 0,
-        fault=int(code),
-        message=message,
-        phase=loop.phase,
-        log_path=log_path,
-        ticks=loop.ticks,
-        deadline_misses=loop.deadline_misses,
-        dropped_rows=writer.dropped,
-        realtime=loop.realtime,
-        loop=loop,
-        run_time=run_time,
-        log_close_time=log_close_time,
+        exit_code=exit_status(code) if code else 0, fault=int(code), message=message,
+        phase=loop.phase, log_path=log_path, ticks=loop.ticks,
+        deadline_misses=loop.deadline_misses, dropped_rows=writer.dropped,
+        realtime=loop.realtime, loop=loop, run_time=run_time, log_close_time=log_close_time,
     )
 
 
@@ -189,6 +165,33 @@ def _rejection_cause(loop: ServoLoop, driver: Driver, code: int) -> int:
         loop.fault = int(cause)
         return cause
     return code
+
+
+def _with_speed_warning(loop: ServoLoop, message: str) -> str:
+    """The one-line ``message`` with the speed-scaling warning appended if ticks were slowed."""
+    if loop.speed_scaled_ticks:
+        t, s = loop.speed_scaled_first
+        message += (f"; warning: speed_scaling below 1 on {loop.speed_scaled_ticks} following "
+                    f"ticks (first {s:.2f} at t = {t:.2f} s)")
+    return message
+
+
+def _close_log(writer: LogWriter, loop: ServoLoop, code: int, message: str
+               ) -> tuple[Path | None, float]:
+    """Close the log with the run's summary; its path and the time closing it took [s]."""
+    t_close = time.perf_counter()
+    log_path = writer.close(
+        {
+            "fault": int(code),
+            "message": message,
+            "ticks": loop.ticks,
+            "deadline_misses": loop.deadline_misses,
+            "held_samples": loop.guard.held_total,
+            "speed_scaled_ticks": loop.speed_scaled_ticks,
+            "realtime": loop.realtime,
+        }
+    )
+    return log_path, time.perf_counter() - t_close
 
 
 def _finish(loop: ServoLoop, code: int, detail: str) -> str:
