@@ -5,7 +5,9 @@ Servers bind to 127.0.0.1 on a free port (``--live 127.0.0.1:0``); every wait is
 
 from __future__ import annotations
 
+import os
 import re
+import signal
 import socket
 import subprocess
 import sys
@@ -152,7 +154,7 @@ def _watch(view: LiveView, seconds: float) -> tuple[threading.Thread, list]:
     thread = threading.Thread(target=lambda: got.append(record(view.url, seconds)), daemon=True)
     thread.start()
     deadline = time.monotonic() + 10
-    while not view._subscriptions.active and time.monotonic() < deadline:
+    while not view.watched and time.monotonic() < deadline:
         time.sleep(0.01)
     return thread, got
 
@@ -183,14 +185,69 @@ def test_the_view_knows_whether_anybody_watches(tmp_path):
     view = LiveView("127.0.0.1", 0, rate=100.0)
     try:
         view.attach(writer)
-        assert not view._subscriptions.active  # nobody: the thread encodes nothing
+        assert not view.watched  # nobody: the thread encodes nothing
         watcher, _ = _watch(view, 0.5)
-        assert view._subscriptions.active
+        assert view.watched
         watcher.join(timeout=10)  # the client disconnects
         deadline = time.monotonic() + 5
-        while view._subscriptions.active and time.monotonic() < deadline:
+        while view.watched and time.monotonic() < deadline:
             time.sleep(0.01)
-        assert not view._subscriptions.active
+        assert not view.watched
     finally:
         view.close()
         writer.close()
+
+
+def _commit_row(writer: LogWriter) -> None:
+    writer.row[:] = np.nan
+    writer.row[writer.index("phase")] = 5
+    writer.row[writer.index("host_time")] = time.time()
+    writer.view("tcp_pose_base")[:] = (0.4, 0.0, 0.2, 3.14, 0.0, 0.0)
+    writer.commit()
+
+
+def _wait(condition, seconds: float = 10.0) -> bool:
+    deadline = time.monotonic() + seconds
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return condition()
+
+
+def test_the_server_process_ignores_ctrl_c_and_publishes_on(tmp_path):
+    writer = LogWriter(tmp_path / "sigint", TICK_COLUMNS).start()
+    view = LiveView("127.0.0.1", 0, rate=100.0)
+    try:
+        view.attach(writer)
+        _commit_row(writer)
+        assert _wait(lambda: view.published == 1)
+        os.kill(view._process.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        time.sleep(0.2)
+        _commit_row(writer)
+        assert _wait(lambda: view.published == 2) and view._process.is_alive()
+    finally:
+        view.close()
+        writer.close()
+    assert view.error is None and not view._process.is_alive()
+
+
+def test_a_dead_server_process_stops_the_view_not_the_run(tmp_path, capsys):
+    writer = LogWriter(tmp_path / "killed", TICK_COLUMNS).start()
+    view = LiveView("127.0.0.1", 0, rate=100.0)
+    try:
+        view.attach(writer)
+        _commit_row(writer)
+        assert _wait(lambda: view.published == 1)
+        view._process.kill()
+        view._process.join(10)
+        for _ in range(20):  # the loop goes on committing; the feeder's writes fail
+            _commit_row(writer)
+            time.sleep(0.02)
+        assert _wait(lambda: view.error is not None)
+        assert writer.rows == 21
+    finally:
+        t0 = time.monotonic()
+        view.close()  # does not hang on the dead process
+        writer.close()
+    assert time.monotonic() - t0 < 5.0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "live view" in err and "the live server stopped" in err

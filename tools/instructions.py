@@ -15,6 +15,8 @@ number of instructions executed does not. The workload runs under ``valgrind --t
   nothing of start-up or of closing the log. The loop's thread is the figure; the other
   threads' share (the log writer, which flushes every 0.2 s of wall time, so its share per
   tick grows when valgrind runs slower on a loaded machine) is printed apart.
+  ``--live``: the same with the live view on and a client subscribed (``live.tick``); its
+  server process and the client run outside valgrind.
   ``--method difference`` runs the workload twice (2000 and 6000 ticks) and divides the
   difference by the extra ticks; that also counts what grows with the run's length outside
   the ticks (closing the log compresses every row), so it reads higher;
@@ -76,7 +78,7 @@ def marked_session(config, driver, *args, on_tick=None, **kwargs):
     return run_session(config, driver, *args, on_tick=hook, **kwargs)
 
 loop_package.run_session = marked_session
-bench.time_tick(WARM + TICKS + 10)
+bench.time_tick(WARM + TICKS + 10, live={live})
 print("ticks", TICKS)
 """
 
@@ -127,7 +129,7 @@ def build_marker(directory: Path) -> Path | None:
 
 
 def count_marked(lib: Path, directory: Path, estimator: str | None, warmup: int,
-                 ticks: int) -> tuple[int, int]:
+                 ticks: int, live: bool = False) -> tuple[int, int]:
     """Instructions of ``ticks`` FOLLOW ticks between the two markers: (the loop's thread,
     the other threads).
 
@@ -135,7 +137,7 @@ def count_marked(lib: Path, directory: Path, estimator: str | None, warmup: int,
     time) depends on how fast valgrind ran, so it is reported apart.
     """
     code = TICK_MARKED.format(tools=str(REPO / "tools"), estimator=estimator, lib=str(lib),
-                              warmup=warmup, ticks=ticks)
+                              warmup=warmup, ticks=ticks, live=live)
     proc = _valgrind(code, str(directory / "callgrind.out"), "--separate-threads=yes")
     trigger = re.compile(r"^desc: Trigger: Client Request: follow ticks$", re.MULTILINE)
     per_thread: dict[int, int] = {}
@@ -161,6 +163,9 @@ def main(argv: list[str] | None = None) -> int:
                     "or by the difference of two run lengths")
     ap.add_argument("--ticks", type=int, default=3000, help="markers: FOLLOW ticks counted")
     ap.add_argument("--warmup", type=int, default=500, help="markers: FOLLOW ticks before")
+    ap.add_argument("--live", action="store_true",
+                    help="markers: with the live view on and a client subscribed (bench.py's "
+                    "live.tick; the server and the client run natively, untraced)")
     ap.add_argument("--small", type=float, help="difference: small size (2000 ticks / 1 s)")
     ap.add_argument("--large", type=float, help="difference: large size (6000 ticks / 3 s)")
     args = ap.parse_args(argv)
@@ -174,12 +179,14 @@ def main(argv: list[str] | None = None) -> int:
                                  "valgrind's callgrind.h); use --method difference")
             if lib is not None:
                 loop, others = count_marked(lib, Path(tmp), args.estimator, args.warmup,
-                                            args.ticks)
+                                            args.ticks, args.live)
                 print(f"{loop / args.ticks / 1e3:.1f} k instructions per FOLLOW tick in the "
                       f"loop's thread (tools/bench.py's tick, "
-                      f"{args.estimator or 'config estimator'}; {args.ticks} ticks between "
+                      f"{args.estimator or 'config estimator'}"
+                      f"{', live view on' if args.live else ''}; {args.ticks} ticks between "
                       f"markers); other threads meanwhile {others / args.ticks / 1e3:.1f} k "
-                      "per tick (the log writer: depends on valgrind's speed)")
+                      "per tick (the log writer, the live view's feeder: depend on valgrind's "
+                      "speed)")
                 return 0
         print("instructions: no C compiler: counting by the difference of two runs")
     if args.what == "tick":
