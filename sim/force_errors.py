@@ -72,6 +72,7 @@ class ForceErrors:
         self.bias_drift = float(bias_drift)
         self.dm = float(payload_mass_error)
         self.dc = np.asarray(payload_cog_error, dtype=float).reshape(3)
+        self._dc = tuple(self.dc.tolist())
         self.tau = float(filter_time_constant)
         self.tool_mass = float(tool_mass)
         self.enabled = bool(
@@ -106,10 +107,18 @@ class ForceErrors:
         )
 
     def _payload_residual_sensor(self, R: np.ndarray, out: np.ndarray) -> None:
-        """Payload gravity the compensation misses, sensor frame (6,)."""
-        g_s = R.T @ np.array([0.0, 0.0, -GRAVITY])
-        out[:3] = self.dm * g_s
-        out[3:] = np.cross(self.dc, (self.tool_mass or self.dm) * g_s)
+        """Payload gravity the compensation misses, sensor frame (6,).
+
+        Gravity in the sensor frame is ``R.T @ (0, 0, -g)``, the third row of ``R`` times -g;
+        the torque ``dc x (m g_s)``, written out on floats (``np.cross`` costs tens of us on
+        a 3-vector; the same products and differences, so the same bits).
+        """
+        gx, gy, gz = (R[2] * -GRAVITY).tolist()
+        dm, m = self.dm, self.tool_mass or self.dm
+        cx, cy, cz = self._dc
+        fx, fy, fz = m * gx, m * gy, m * gz
+        out[...] = (dm * gx, dm * gy, dm * gz,
+                    cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx)
 
     def zero(self, R_sensor_base: np.ndarray) -> None:
         """The sensor was zeroed now, at orientation ``R_sensor_base`` (3, 3)."""

@@ -18,8 +18,6 @@ LIMIT = 50
 KNOWN: dict[str, str] = {
     "ur_surface/admittance/model.py::Admittance.step":
         "hot path, solves unrolled on floats; its NumPy reference is named above it",
-    "ur_surface/safety/command.py::CommandLimiter.limit": "hot path (per-tick limits, unrolled)",
-    "ur_surface/estimators/base.py::Estimator.update": "per-tick input checks, in order",
     "ur_surface/commands/run.py::main": "command entry, shared file",
     "ur_surface/commands/sim.py::main": "command entry, shared file",
     "ur_surface/commands/identify.py::main": "command entry",

@@ -165,30 +165,29 @@ class Estimator(ABC):
             return self._update_slow(velocity_base, dt, force_base)
         s2 = vx * vx + vy * vy + vz * vz
         if not s2 <= self._max_speed_sq:  # also False for NaN and inf
-            self._status = (
-                UpdateStatus.NON_FINITE if math.isnan(s2) or math.isinf(s2)
-                else UpdateStatus.OUT_OF_RANGE
-            )
-            return self._view
+            return self._refuse(UpdateStatus.NON_FINITE if math.isnan(s2) or math.isinf(s2)
+                                else UpdateStatus.OUT_OF_RANGE)
         try:
             if not 0.0 < dt <= self.MAX_DT:  # False for NaN
-                self._status = UpdateStatus.BAD_DT
-                return self._view
+                return self._refuse(UpdateStatus.BAD_DT)
         except TypeError:
-            self._status = UpdateStatus.BAD_DT
-            return self._view
+            return self._refuse(UpdateStatus.BAD_DT)
         dt = float(dt)
         if self.uses_force:
             status = self._check_force(force_base)
             if status:
-                self._status = status
-                return self._view
+                return self._refuse(status)
             fx, fy, fz = self._force
             tx, ty, tz = self._advance_force(vx, vy, vz, s2, fx, fy, fz, dt)
         else:
             tx, ty, tz = self._advance(vx, vy, vz, s2, dt)
         self._apply_step(tx, ty, tz)
         self._status = _OK
+        return self._view
+
+    def _refuse(self, status: UpdateStatus) -> np.ndarray:
+        """A refused sample: ``status`` recorded, the estimate (its read-only view) unchanged."""
+        self._status = status
         return self._view
 
     def _check_force(self, force_base: object) -> UpdateStatus | None:

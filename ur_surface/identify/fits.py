@@ -24,8 +24,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.signal import lfilter
 
 from ur_surface.feedforward import LAG_ORDER
 
@@ -86,6 +84,9 @@ def lag_response(u: np.ndarray, T: float, h: float, delay_ticks: int = 0) -> np.
     ``LAG_ORDER`` first-order lags of ``T / LAG_ORDER`` each (exact step-invariant
     discretisation), starting at rest at ``u[0]``, then ``delay_ticks`` periods of delay.
     """
+    from scipy.signal import lfilter  # here: importing scipy.signal takes ~0.7 s, and the
+    # servo loop imports this module (for the contact-stability check) in every process
+
     u = np.asarray(u, dtype=float)
     phi = math.exp(-h * LAG_ORDER / max(T, 1e-6))
     y = u - u[0]
@@ -134,6 +135,8 @@ def fit_servo_lag(
         raise ValueError("fit_servo_lag: expected two series of equal length >= 20")
     if not (np.all(np.isfinite(sent)) and np.all(np.isfinite(measured))):
         raise ValueError("fit_servo_lag: non-finite samples")
+    from scipy.optimize import least_squares  # here, as lfilter in lag_response
+
     best = None
     for d in range(max_delay_ticks + 1):
         def residual(p: np.ndarray, d: int = d) -> np.ndarray:

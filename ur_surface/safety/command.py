@@ -110,6 +110,11 @@ class CommandLimiter:
                 return FaultCode.WORKSPACE
         return _NONE
 
+    def _refuse(self, out: np.ndarray, code: FaultCode) -> FaultCode:
+        """A refused target: ``out`` is the last command (finite, not to be sent); ``code``."""
+        out[:] = self._last
+        return code
+
     def limit(self, target_pose_base: np.ndarray, actual_pose_base: np.ndarray,
               out: np.ndarray, actual_quat: tuple | None = None) -> FaultCode:
         """Write the clamped target into ``out`` (6,) and return the fault, if any.
@@ -122,17 +127,15 @@ class CommandLimiter:
         last = self._last
         t = target_pose_base.tolist()
         if not (self._ready and math.isfinite(sum(t))):
-            out[:] = last
-            return FaultCode.NONFINITE_COMMAND
+            return self._refuse(out, FaultCode.NONFINITE_COMMAND)
         q_target = quat_wxyz_from_rotvec(t[3], t[4], t[5])  # t: floats (tolist)
         if not (q_target[0] == q_target[0] and math.hypot(t[3], t[4], t[5]) <= _MAX_ROTVEC):
-            out[:] = last  # NaN quaternion (overflow) or an absurd rotation vector
-            return FaultCode.NONFINITE_COMMAND
+            # NaN quaternion (overflow) or an absurd rotation vector
+            return self._refuse(out, FaultCode.NONFINITE_COMMAND)
         a = actual_pose_base.tolist()
         q_actual = _quat_from_rotvec(a) if actual_quat is None else actual_quat
         if not (math.isfinite(sum(a)) and q_actual[0] == q_actual[0]):
-            out[:] = last
-            return FaultCode.NONFINITE_POSE
+            return self._refuse(out, FaultCode.NONFINITE_POSE)
         lim = self._lim
         lx, ly, lz = self._last_xyz
         # translation step
@@ -148,8 +151,7 @@ class CommandLimiter:
         # checks on the clamped command and the actual pose
         code = self._check(pos, q_out, a, q_actual, lim)
         if code:
-            out[:] = last
-            return code
+            return self._refuse(out, code)
         # accept
         if rot_clamped:
             t[3], t[4], t[5] = rotvec_from_quat_wxyz(
