@@ -273,6 +273,22 @@ def test_force_bias_not_learned_at_the_papers_speed_on_a_moving_part():
     assert math.hypot(est._bx, est._by, est._bz) < 0.05
 
 
+def test_force_bias_learned_at_the_papers_speed_on_a_part_that_does_not_move():
+    # the same slow circle on a static plane: with bias_speed 0.01 m/s (the user says the part
+    # does not move) the along-slip disagreement is the bias alone, and it is learned
+    vs = circle_velocities(60.0, freq=0.05)
+    bias = 0.5 * T1
+    fs = contact_forces(N_TRUE, vs, bias=bias, noise=0.3)
+    default = fusion(n0=N_TRUE)
+    errors_default = run(default, vs, fs, truth=N_TRUE)
+    est = fusion(n0=N_TRUE, bias_speed=0.01)
+    errors = run(est, vs, fs, truth=N_TRUE)
+    learned = np.array([est._bx, est._by, est._bz])
+    np.testing.assert_allclose(learned - (learned @ N_TRUE) * N_TRUE, bias, atol=0.15)
+    assert math.hypot(default._bx, default._by, default._bz) < 0.1
+    assert np.mean(errors[-5000:]) < 0.5 * np.mean(errors_default[-5000:])
+
+
 def test_friction_learning_on_a_static_surface():
     vs = circle_velocities(30.0, freq=0.2)
     fs = contact_forces(N_TRUE, vs, noise=0.3)

@@ -34,6 +34,9 @@ STATIC_PLANE_10DEG = (
 )
 SPHERE = ("sim.surface.carried_by=null", "sim.surface.kind=sphere", "sim.surface.radius=0.3",
           "sim.surface.pose=[0.45,0.0,-0.1,0.0,0.0,0.0]")
+CYLINDER = ("sim.surface.carried_by=null", "sim.surface.kind=cylinder", "sim.surface.radius=0.1",
+            f"sim.surface.pose=[0.45,0.0,0.1,0.0,{math.pi / 2},0.0]",
+            "task.path.circle.radius=0.03")
 
 
 def run(tmp_path, estimator, overrides, scenario="paper", duration=20.0):
@@ -94,6 +97,16 @@ def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
     code, message, ticks = run(tmp_path, "fusion", SPHERE, scenario="fast", duration=10.0)
     assert code == 0, message
     assert np.mean(angle_errors_deg(ticks)[1]) <= 1.5
+
+
+def test_static_cylinder_at_the_papers_speed_on_a_part_that_does_not_move(tmp_path):
+    # R 0.1 m, a 30 mm circle at 0.05 Hz; what limits it is the F/T drift and the payload leak
+    # (0.56 deg without the force errors): told that the part does not move (bias_speed), fusion
+    # learns them from the velocity at this slow speed too
+    code, message, ticks = run(tmp_path, "fusion", (*CYLINDER, "estimator.fusion.bias_speed=0.01"),
+                               duration=30.0)
+    assert code == 0, message
+    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0
 
 
 # --- each force error alone at three times its realistic level (config/paper.yaml) -----------

@@ -179,6 +179,8 @@ class FusionParams:
                                    "time", gt=0.0)
     bias_rate: float = spec(0.2, "1/s", "learning rate of the force bias from the velocity "
                             "where the tool slides fast (0: off)", min=0.0)
+    bias_speed: float = spec(0.2, "m/s", "slip speed at which the force bias is learned at half "
+                             "its rate (0.01 on a part that does not move)", gt=0.0)
 
 
 #: estimator name (``make_estimator``) -> field of :class:`EstimatorConfig` holding its table

@@ -22,7 +22,6 @@ _D_MAX_SQ = 0.5 ** 2  #: [rad^2] beyond this disagreement the tool is not slidin
 _ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inertia compensation)
 _MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
 _BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0.15 rad
-_BIAS_NOISE = 0.05  #: [rad] velocity-constraint noise at which the bias learns at half rate
 #: a normal force below _DIP_HI times its low-passed value weighs less, nothing below _DIP_LO
 _DIP_LO, _DIP_HI = 0.25, 0.6
 _DIP_INV = 1.0 / (_DIP_HI - _DIP_LO)
@@ -120,9 +119,10 @@ class Fusion(Estimator):
     first order for any estimate (``u_s`` the slip direction). So ``f_n d`` is a measurement
     of ``b . u_s``, and as the slip turns it sweeps every tangent direction. ``b`` (base axes
     [N]) is learned by LMS, ``b <- b + dt bias_rate c q f_n clip(d, 0.15) u_s`` with
-    ``q = |v_t|^2 / (|v_t|^2 + (surface_speed / 0.05)^2)`` (the velocity constraint's noise
-    ``surface_speed / |v_t|`` against 0.05 rad), only above 0.6 times the low-passed normal
-    force (not while bouncing), and subtracted from the force (``f_c = f + mu f_n u - b``).
+    ``q = |v_t|^2 / (|v_t|^2 + bias_speed^2)`` (the default 0.2 m/s: a part that moves along
+    its normal at ``surface_speed`` makes the check ``surface_speed / |v_t|`` noisy, 0.05 rad
+    at 0.2 m/s), only above 0.6 times the low-passed normal force (not while bouncing), and
+    subtracted from the force (``f_c = f + mu f_n u - b``).
     Rate: about ``bias_rate q / 2`` [1/s] per tangent axis (a time constant of about 25 s at
     157 mm/s with the defaults). Observability: on the paper's moving plate at 16 mm/s
     ``v_s / |v_t|`` is 0.39 rad rms and correlated over the plate's period (12.6 s), against
@@ -130,7 +130,11 @@ class Fusion(Estimator):
     learning off; at 157 mm/s ``v_s / |v_t|`` is 0.04 rad and the bias is learned. It learns
     what is constant in base axes (a drift since zeroing, the payload leak at the current
     tilt); an error that turns with the slip (the friction coefficient's error, an inertial
-    force across the slip) is not seen. Failure mode: while a large bias is being learned the
+    force across the slip) is not seen. On a part that does not move ``v_s`` is only the
+    tool's own normal motion (about 1 mm/s in a ringing force loop), and ``bias_speed`` 0.01
+    m/s learns the bias at the paper's speed too; on a moving part that learns the part's
+    motion as a bias (``v_s / |v_t|`` enters ``b``): the velocity cannot tell whether the part
+    moves, the user does. Failure mode: while a large bias is being learned the
     disagreement falls before the bias is removed, so the force is trusted early: a 1.5 N
     bias at 157 mm/s costs up to about 3.5 deg over the first 30 s (1.3 deg with
     ``bias_rate`` 0), 0.4 deg once learned (80 s).
@@ -152,7 +156,7 @@ class Fusion(Estimator):
     ``D`` lowers the force's weight: a bias seen along the slip is only half of it on average);
     ``curvature_gain`` = 3 [1/s^2]; ``curvature_speed`` = 0.02 [m/s]; ``curvature_memory``
     = 10 [s]; ``rate_gain`` = 0 [1/s^2] (off); ``rate_memory`` = 2 [s]; ``bias_rate`` = 0.2
-    [1/s].
+    [1/s]; ``bias_speed`` = 0.2 [m/s] (0.01 on a part that does not move).
 
     Rate: where the force dominates (at standstill, or sliding slower than ``surface_speed``
     times ``f_n / force_noise``) the error decays at ``gamma`` [1/s] in every tangent direction
@@ -201,6 +205,7 @@ class Fusion(Estimator):
         "curvature_speed": 0.02,
         "curvature_memory": 10.0,
         "bias_rate": 0.2,
+        "bias_speed": 0.2,
     }
 
     def __init__(self, initial_normal, **params: float) -> None:
@@ -224,7 +229,7 @@ class Fusion(Estimator):
         self._vw_sq = p["curvature_speed"] ** 2
         self._inv_tw = 1.0 / p["curvature_memory"]
         self._kb = p["bias_rate"]
-        self._vb_sq = (p["surface_speed"] / _BIAS_NOISE) ** 2
+        self._vb_sq = p["bias_speed"] ** 2
         self._reset_state()
 
     @classmethod
