@@ -18,11 +18,6 @@ LIMIT = 50
 KNOWN: dict[str, str] = {
     "ur_surface/admittance/model.py::Admittance.step":
         "hot path, solves unrolled on floats; its NumPy reference is named above it",
-    "ur_surface/commands/run.py::main": "command entry, shared file",
-    "ur_surface/commands/sim.py::main": "command entry, shared file",
-    "ur_surface/commands/identify.py::main": "command entry",
-    "ur_surface/commands/fake_robot.py::main": "command entry",
-    "ur_surface/commands/teach.py::main": "command entry",
 }
 
 

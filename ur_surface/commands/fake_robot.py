@@ -62,30 +62,15 @@ def _error(text: str) -> int:
 def main(args: argparse.Namespace) -> int:
     """Run the subcommand with the parsed ``args``; return the exit status."""
     from ur_surface.config import ConfigError, load_config
-    from ur_surface_sim.fake_controller.faults import parse_fault
 
     try:
         cfg = load_config(args.config, args.overrides)
     except ConfigError as exc:
         return _error(str(exc))
-    addresses = {args.follower: args.host}
-    if args.plate_host and args.plate_host.lower() != "none":
-        addresses[args.plate] = args.plate_host
-    for name, addr in addresses.items():
-        if not addr.startswith("127."):
-            return _error(f"{name}: --host/--plate-host must be a loopback address, got {addr}")
     try:
-        faults = [parse_fault(f, default_robot=args.follower) for f in args.fault]
+        addresses, faults, arm_options = _checked_options(args)
     except ValueError as exc:
         return _error(str(exc))
-    if args.frequency <= 0:
-        return _error("--frequency must be > 0")
-    try:
-        arm_options = _arm_options(args)
-    except ValueError as exc:
-        return _error(str(exc))
-    if not 0 <= args.priority <= 99:
-        return _error("--priority must be in 0..99")
     from ur_surface.live import LiveError, open_live
     from ur_surface_sim.fake_controller.app import run_fake
 
@@ -93,15 +78,7 @@ def main(args: argparse.Namespace) -> int:
         live = open_live(args.live, "fake-robot")
     except LiveError as exc:
         return _error(str(exc))
-
-    wire = None
-    if args.wire_log:
-        fh = open(args.wire_log, "a")  # noqa: SIM115 - open for the whole run
-
-        def wire(text: str) -> None:
-            fh.write(text + "\n")
-            fh.flush()
-
+    wire = _wire_log(args.wire_log) if args.wire_log else None
     try:
         run_fake(cfg.sim, addresses, faults, frequency=args.frequency,
                  duration=args.duration, wire_log=wire, priority=args.priority,
@@ -114,6 +91,39 @@ def main(args: argparse.Namespace) -> int:
         if live is not None:
             live.close()
     return 0
+
+
+def _checked_options(args: argparse.Namespace) -> tuple[dict[str, str], list, dict]:
+    """The robots' addresses, the faults to inject, the follower's fake-only settings.
+
+    Raises ValueError with the first bad option's message (in the order of the options).
+    """
+    from ur_surface_sim.fake_controller.faults import parse_fault
+
+    addresses = {args.follower: args.host}
+    if args.plate_host and args.plate_host.lower() != "none":
+        addresses[args.plate] = args.plate_host
+    for name, addr in addresses.items():
+        if not addr.startswith("127."):
+            raise ValueError(f"{name}: --host/--plate-host must be a loopback address, got {addr}")
+    faults = [parse_fault(f, default_robot=args.follower) for f in args.fault]
+    if args.frequency <= 0:
+        raise ValueError("--frequency must be > 0")
+    arm_options = _arm_options(args)
+    if not 0 <= args.priority <= 99:
+        raise ValueError("--priority must be in 0..99")
+    return addresses, faults, arm_options
+
+
+def _wire_log(path: str):
+    """A function appending each line it is given to the file at ``path`` (open for the run)."""
+    fh = open(path, "a")  # noqa: SIM115 - open for the whole run
+
+    def wire(text: str) -> None:
+        fh.write(text + "\n")
+        fh.flush()
+
+    return wire
 
 
 def _arm_options(args: argparse.Namespace) -> dict:

@@ -88,35 +88,18 @@ def _check_before_connecting(config, plan) -> str | None:
 
 def main(args: argparse.Namespace) -> int:
     """Run ``ur-surface identify``; returns the exit status."""
-    from ur_surface.config import ConfigError, load_config
-    from ur_surface.drivers.base import DriverError
     from ur_surface.identify.experiments import IdentifyLoop
 
-    overrides = list(args.set)
-    if args.log_dir is not None:
-        overrides.append(f"log.directory={args.log_dir!s}")
-    if args.robot_ip:
-        overrides.append(f"robot.ip={args.robot_ip}")
-    try:
-        config = load_config(args.config, overrides)
-    except ConfigError as exc:
-        return _error(str(exc))
-    problem = _check_before_connecting(config, IdentifyLoop.plan)
+    config, problem = _checked_config(args, IdentifyLoop.plan)
     if problem:
         return _error(problem)
-    if args.out is not None and not Path(args.out).parent.resolve().is_dir():
-        return _error(f"--out: no such directory: {Path(args.out).parent}")
 
-    from ur_surface.commands.run import make_driver
+    from ur_surface.commands.run import connect
     from ur_surface.identify import analysis
     from ur_surface.loop import run_session
 
-    where = "the mock" if args.mock else f"the robot at {config.robot.ip}"
-    print(f"ur-surface identify: connecting to {where} ...", file=sys.stderr)
-    try:
-        driver = make_driver(config, args.mock)
-    except DriverError as exc:
-        print(f"ur-surface identify: connection failed: {exc}", file=sys.stderr)
+    driver = connect(config, args.mock, "identify")
+    if driver is None:
         return 3
     import time
 
@@ -130,8 +113,34 @@ def main(args: argparse.Namespace) -> int:
         print(f"ur-surface identify: log {result.log_path}", file=sys.stderr)
     if result.exit_code:
         return result.exit_code
+    return _analyse(analysis, result.loop, config, args)
+
+
+def _checked_config(args: argparse.Namespace, plan) -> tuple[object, str | None]:
+    """The validated config and the first check before connecting that fails (None: none)."""
+    from ur_surface.config import ConfigError, load_config
+
+    overrides = list(args.set)
+    if args.log_dir is not None:
+        overrides.append(f"log.directory={args.log_dir!s}")
+    if args.robot_ip:
+        overrides.append(f"robot.ip={args.robot_ip}")
     try:
-        figures = analysis.analyse(result.loop)
+        config = load_config(args.config, overrides)
+    except ConfigError as exc:
+        return None, str(exc)
+    problem = _check_before_connecting(config, plan)
+    if problem:
+        return None, problem
+    if args.out is not None and not Path(args.out).parent.resolve().is_dir():
+        return None, f"--out: no such directory: {Path(args.out).parent}"
+    return config, None
+
+
+def _analyse(analysis, loop, config, args: argparse.Namespace) -> int:
+    """Fit the experiments' figures, print the report, write the ``--out`` overlay; the status."""
+    try:
+        figures = analysis.analyse(loop)
     except ValueError as exc:
         print(f"ur-surface identify: a fit failed: {exc}", file=sys.stderr)
         return 1

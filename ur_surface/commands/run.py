@@ -143,44 +143,76 @@ def make_driver(config: Config, mock: bool):
     return driver
 
 
+def connect(config: Config, mock: bool, command: str):
+    """Connect :func:`make_driver`'s driver, saying where on stderr; None after saying why not."""
+    where = "the mock" if mock else f"the robot at {config.robot.ip}"
+    print(f"ur-surface {command}: connecting to {where} ...", file=sys.stderr)
+    try:
+        return make_driver(config, mock)
+    except DriverError as exc:
+        print(f"ur-surface {command}: connection failed: {exc}", file=sys.stderr)
+        return None
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the subcommand with the parsed ``args``; return the exit status."""
-    from ur_surface.preflight.inputs import output_dir_problem, positive_seconds_problem
-
-    if args.paced and not args.mock:
-        return _error("--paced applies to --mock only (a real robot is always paced)")
-    problem = positive_seconds_problem(args.duration, "--duration")
+    config, problem = _checked_config(args)
     if problem:
         return _error(problem)
-    try:
-        config = load_run_config(args)
-    except (ConfigError, PathError) as exc:
-        return _error(str(exc))
-    problem = output_dir_problem(config.log.directory, "--log-dir / log.directory")
-    if problem:
-        return _error(problem)
-    refused = preflight_refusal(config, args.mock)
-    if refused:
-        return _error(refused)
     from ur_surface.live import LiveError, open_live
 
     try:
         live = open_live(args.live, "run")  # bound before anything connects
     except LiveError as exc:
         return _error(str(exc))
-
-    from ur_surface.loop import run_session
-    from ur_surface.status import StatusLine, summarize
-
-    where = "the mock" if args.mock else f"the robot at {config.robot.ip}"
-    print(f"ur-surface run: connecting to {where} ...", file=sys.stderr)
-    try:
-        driver = make_driver(config, args.mock)
-    except DriverError as exc:
-        print(f"ur-surface run: connection failed: {exc}", file=sys.stderr)
-        if live is not None:
-            live.close()
+    result = _connect_and_run(config, args, live)
+    if live is not None:
+        live.close()
+    if result is None:
         return 3
+    print(f"ur-surface run: {result.message}; the arm was stopped", file=sys.stderr)
+    if result.realtime:
+        rt = result.realtime
+        print(
+            f"ur-surface run: real-time: SCHED_FIFO {rt.get('sched_fifo')}, "
+            f"affinity {rt.get('affinity')}, GC frozen {rt.get('gc_frozen')}",
+            file=sys.stderr,
+        )
+    if result.log_path is not None:
+        _print_summary(result.log_path)
+    return result.exit_code
+
+
+def _checked_config(args: argparse.Namespace) -> tuple[Config | None, str]:
+    """The validated config and the first check before connecting that fails ("": none)."""
+    from ur_surface.preflight.inputs import output_dir_problem, positive_seconds_problem
+
+    if args.paced and not args.mock:
+        return None, "--paced applies to --mock only (a real robot is always paced)"
+    problem = positive_seconds_problem(args.duration, "--duration")
+    if problem:
+        return None, problem
+    try:
+        config = load_run_config(args)
+    except (ConfigError, PathError) as exc:
+        return None, str(exc)
+    problem = output_dir_problem(config.log.directory, "--log-dir / log.directory")
+    if problem:
+        return None, problem
+    return config, preflight_refusal(config, args.mock)
+
+
+def _connect_and_run(config: Config, args: argparse.Namespace, live):
+    """Connect and run the session with the status line and ``live``; None if connecting failed.
+
+    The status lines are stopped when the session ends; ``live`` is the caller's to close.
+    """
+    from ur_surface.loop import run_session
+    from ur_surface.status import StatusLine
+
+    driver = connect(config, args.mock, "run")
+    if driver is None:
+        return None
     status: list[StatusLine] = []
 
     def start_status(loop) -> None:
@@ -195,22 +227,16 @@ def main(args: argparse.Namespace) -> int:
         result = run_session(config, driver, on_start=start_status)
     for s in status:
         s.stop()
-    if live is not None:
-        live.close()
-    print(f"ur-surface run: {result.message}; the arm was stopped", file=sys.stderr)
-    if result.realtime:
-        rt = result.realtime
-        print(
-            f"ur-surface run: real-time: SCHED_FIFO {rt.get('sched_fifo')}, "
-            f"affinity {rt.get('affinity')}, GC frozen {rt.get('gc_frozen')}",
-            file=sys.stderr,
-        )
-    if result.log_path is not None:
-        from ur_surface.log import load_log
+    return result
 
-        try:
-            for line in summarize(load_log(result.log_path)).lines():
-                print(line)
-        except (OSError, ValueError, KeyError) as exc:
-            print(f"ur-surface run: could not summarise the log: {exc}", file=sys.stderr)
-    return result.exit_code
+
+def _print_summary(log_path) -> None:
+    """Print the run's summary from its log (stderr says so when the log cannot be read)."""
+    from ur_surface.log import load_log
+    from ur_surface.status import summarize
+
+    try:
+        for line in summarize(load_log(log_path)).lines():
+            print(line)
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"ur-surface run: could not summarise the log: {exc}", file=sys.stderr)

@@ -55,25 +55,10 @@ def main(args: argparse.Namespace) -> int:
     from ur_surface import report
     from ur_surface_sim import experiment
 
-    if args.scenario == "all":
-        scenarios = list(experiment.SCENARIOS)
-    elif args.scenario in experiment.SCENARIOS:
-        scenarios = [args.scenario]
-    else:
-        known = ", ".join(experiment.SCENARIOS)
-        print(f"ur-surface sim: --scenario: unknown {args.scenario!r} (expected all, {known})",
-              file=sys.stderr)
+    chosen = _chosen_runs(args, experiment)
+    if chosen is None:
         return 2
-    from ur_surface.preflight.inputs import count_problem, output_dir_problem
-    from ur_surface.preflight.inputs import positive_seconds_problem as seconds_problem
-
-    estimators = [e.strip() for e in args.estimators.split(",") if e.strip()]
-    problem = (seconds_problem(args.duration, "--duration") or count_problem(args.jobs, "--jobs")
-               or ("" if estimators else "--estimators: expected a comma-separated list of "
-                   f"estimators, got {args.estimators!r}"))
-    if problem:
-        print(f"ur-surface sim: {problem}", file=sys.stderr)
-        return 2
+    scenarios, estimators = chosen
     durations = _follow_durations(args, scenarios, estimators)
     live = _open_live(args, scenarios, estimators) if durations is not None else False
     out = _output_dir(args.out, args.force) if live is not False else None
@@ -81,6 +66,8 @@ def main(args: argparse.Namespace) -> int:
         if live:
             live.close()
         return 2
+    from ur_surface.preflight.inputs import output_dir_problem
+
     problem = output_dir_problem(out, "--out")
     if problem:
         print(f"ur-surface sim: {problem}", file=sys.stderr)
@@ -92,26 +79,65 @@ def main(args: argparse.Namespace) -> int:
     n_procs = max(1, min(n_procs, len(jobs)))
     print(f"running {len(jobs)} simulations ({', '.join(scenarios)} x {', '.join(estimators)}) "
           f"on {n_procs} process{'es' if n_procs > 1 else ''}", file=sys.stderr)
+    results, status = _run(experiment, jobs, n_procs, args, live)
+    if results is None:
+        return status
+    return _print_results(results, scenarios, Path(args.out), report, durations)
+
+
+def _chosen_runs(args: argparse.Namespace, experiment) -> tuple[list[str], list[str]] | None:
+    """The scenarios and estimators to run; None after saying what is wrong.
+
+    Checks ``--scenario``, then ``--duration``, ``--jobs`` and ``--estimators``.
+    """
+    if args.scenario == "all":
+        scenarios = list(experiment.SCENARIOS)
+    elif args.scenario in experiment.SCENARIOS:
+        scenarios = [args.scenario]
+    else:
+        known = ", ".join(experiment.SCENARIOS)
+        print(f"ur-surface sim: --scenario: unknown {args.scenario!r} (expected all, {known})",
+              file=sys.stderr)
+        return None
+    from ur_surface.preflight.inputs import count_problem
+    from ur_surface.preflight.inputs import positive_seconds_problem as seconds_problem
+
+    estimators = [e.strip() for e in args.estimators.split(",") if e.strip()]
+    problem = (seconds_problem(args.duration, "--duration") or count_problem(args.jobs, "--jobs")
+               or ("" if estimators else "--estimators: expected a comma-separated list of "
+                   f"estimators, got {args.estimators!r}"))
+    if problem:
+        print(f"ur-surface sim: {problem}", file=sys.stderr)
+        return None
+    return scenarios, estimators
+
+
+def _run(experiment, jobs: list, n_procs: int, args: argparse.Namespace, live
+         ) -> tuple[list | None, int]:
+    """Run the jobs, SIGTERM interrupting them as SIGINT does; the results and 0.
+
+    After an interruption: None and the exit status, the message said. ``live`` is closed on
+    every way out.
+    """
+
     def on_sigterm(signum: int, frame: object) -> None:
         raise experiment.RunsInterruptedError(143)
 
     previous = signal.signal(signal.SIGTERM, on_sigterm)
     try:
-        results = experiment.run_jobs(jobs, n_procs,
-                                      show_progress=not args.no_progress,
-                                      on_start=live.attach_loop if live else None)
+        return experiment.run_jobs(jobs, n_procs, show_progress=not args.no_progress,
+                                   on_start=live.attach_loop if live else None), 0
     except KeyboardInterrupt:
         print("ur-surface sim: interrupted; the logs so far are under " + args.out,
               file=sys.stderr)
-        return 130
+        return None, 130
     except experiment.RunsInterruptedError as exc:
         print(f"ur-surface sim: {exc}; the logs so far are under {args.out}", file=sys.stderr)
-        return exc.exit_code
+        return None, exc.exit_code
     finally:
         signal.signal(signal.SIGTERM, previous)
         if live is not None:
             live.close()
-    return _print_results(results, scenarios, Path(args.out), report, durations)
 
 
 def _open_live(args: argparse.Namespace, scenarios: list[str], estimators: list[str]):

@@ -46,7 +46,6 @@ def _error(message: str, status: int = 2) -> int:
 def main(args: argparse.Namespace) -> int:
     """Run the subcommand with the parsed ``args``; return the exit status."""
     import math
-    from pathlib import Path
 
     from ur_surface.config import ConfigError, load_config
     from ur_surface.drivers.base import DriverError
@@ -59,15 +58,10 @@ def main(args: argparse.Namespace) -> int:
         config = load_config(args.config, overrides)
     except ConfigError as exc:
         return _error(str(exc))
-    out = None
-    if args.record:
-        target = Path(args.record)
-        if target.is_dir() or not target.parent.is_dir():
-            return _error(f"--record {args.record}: not a file in an existing directory")
-        try:
-            out = target.open("w")
-        except OSError as exc:
-            return _error(f"--record {args.record}: cannot write ({exc.strerror})")
+    try:
+        out = _record_file(args.record)
+    except ValueError as exc:
+        return _error(str(exc))
     tcp = config.robot.tcp_offset_flange
     ip = config.robot.ip
     print(f"ur-surface teach: connecting to the robot at {ip} ...", file=sys.stderr)
@@ -77,15 +71,7 @@ def main(args: argparse.Namespace) -> int:
             if out is None:
                 print(yaml_line(teach.pose(), tcp))
                 return 0
-
-            def started(pose) -> None:
-                print(yaml_line(pose, tcp))
-                print("ur-surface teach: teach mode on: move the arm by hand along the path; "
-                      f"Ctrl-C stops the recording into {args.record}", file=sys.stderr,
-                      flush=True)
-                sys.stdout.flush()
-
-            rows = teach.record(out, args.rate, on_start=started)
+            rows = teach.record(out, args.rate, on_start=_recording_started(tcp, args.record))
             print(f"ur-surface teach: {rows} poses written to {args.record} (frame start_tool)",
                   file=sys.stderr)
             return 0
@@ -94,3 +80,31 @@ def main(args: argparse.Namespace) -> int:
     finally:
         if out is not None:
             out.close()
+
+
+def _record_file(record: str | None):
+    """The file ``--record`` names, open for writing (None without it); ValueError: why not."""
+    from pathlib import Path
+
+    if not record:
+        return None
+    target = Path(record)
+    if target.is_dir() or not target.parent.is_dir():
+        raise ValueError(f"--record {record}: not a file in an existing directory")
+    try:
+        return target.open("w")
+    except OSError as exc:
+        raise ValueError(f"--record {record}: cannot write ({exc.strerror})") from None
+
+
+def _recording_started(tcp, record: str):
+    """The hook :meth:`TeachSession.record` calls with the first pose: what the user sees."""
+    from ur_surface.teach import yaml_line
+
+    def started(pose) -> None:
+        print(yaml_line(pose, tcp))
+        print("ur-surface teach: teach mode on: move the arm by hand along the path; "
+              f"Ctrl-C stops the recording into {record}", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+
+    return started
