@@ -207,6 +207,14 @@ def test_unknown_key_names_file_key_and_choices(tmp_path: Path) -> None:
     assert err.key == "contoller" and "did you mean 'controller'" in str(err)
 
 
+def test_an_unknown_key_with_a_line_break_still_gives_one_line(tmp_path: Path) -> None:
+    path = write_config(tmp_path, "controller:\n  ? '\n\n    x\t'\n  : null\n")
+    err = load_error(path)
+    assert err.key == "controller.\nx\t"  # as the file has it (YAML folds the line breaks)
+    assert str(err).startswith(f"{path}: controller.\\nx\\t: unknown key; expected one of:")
+    assert str(err).isprintable()
+
+
 @pytest.mark.parametrize(
     ("text", "key", "expected"),
     [

@@ -43,7 +43,10 @@ class ConfigError(ValueError):
         self.key = key
         self.message = message
         where = f"{source}: {key}" if key and source != f"--set {key}" else source
-        super().__init__(f"{where}: {message}")
+        text = f"{where}: {message}"
+        # one line, whatever a key holds (a YAML key can be any string: "\n", a control byte)
+        super().__init__(text if text.isprintable() else "".join(
+            c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text))
 
 
 _HINTS: dict[type, dict[str, Any]] = {}
