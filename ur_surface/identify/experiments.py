@@ -30,6 +30,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# fit_servo_lag runs inside the session (between the free-space and the contact experiments),
+# and it imports these on first use: import them now, before anything connects (importing
+# scipy.signal takes ~0.7 s, far longer than the RTDE watchdog allows between two commands)
+import scipy.optimize
+import scipy.signal  # noqa: F401
+
 from ur_surface.identify.fits import fit_contact_slope, fit_servo_lag
 from ur_surface.loop import ServoLoop
 from ur_surface.loop.realtime import realtime_section
