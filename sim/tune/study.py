@@ -94,19 +94,36 @@ def open_study(setup: StudySetup, storage: str | None):
             if store is None or attempt == 4:
                 raise
             time.sleep(0.5 * (attempt + 1))
+    _agree(study, setup, storage)
+    return study
+
+
+#: [s] how long a process joining a study waits for the attributes its creator is still writing
+ATTRS_WAIT = 5.0
+
+
+def _agree(study, setup: StudySetup, storage: str | None, wait: float = ATTRS_WAIT) -> None:
+    """Write the setup into a new study, or check the joined one's (StudyMismatchError).
+
+    The creator writes the attributes one at a time: a process that joins meanwhile sees some of
+    them, and waits up to ``wait`` [s] for the rest before it compares.
+    """
     attrs = setup.attrs()
     known = study.user_attrs
+    deadline = time.monotonic() + wait
+    while known and not attrs.keys() <= known.keys() and time.monotonic() < deadline:
+        time.sleep(0.05)
+        known = study.user_attrs
     if not known:
         for k, v in attrs.items():
             study.set_user_attr(k, v)
-    else:
-        diff = [k for k, v in attrs.items() if known.get(k) != v]
-        if diff:
-            raise StudyMismatchError(
-                f"study {setup.name!r} in {storage} was started with other settings ("
-                + ", ".join(f"{k}: {known.get(k)!r}, not {attrs[k]!r}" for k in diff)
-                + "); give another --study name")
-    return study
+        return
+    diff = [k for k, v in attrs.items() if known.get(k) != v]
+    if diff:
+        raise StudyMismatchError(
+            f"study {setup.name!r} in {storage} was started with other settings ("
+            + ", ".join(f"{k}: {known.get(k)!r}, not {attrs[k]!r}" for k in diff)
+            + "); give another --study name")
 
 
 def _distributions(params: Sequence[Param]):

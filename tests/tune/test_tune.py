@@ -83,6 +83,34 @@ def test_a_crashing_trial_does_not_end_the_study(tmp_path):
     assert ok.state == optuna.trial.TrialState.COMPLETE and ok.value > 0
 
 
+class _JoinedStudy:
+    """A study whose creator is still writing its attributes: each read shows one more."""
+
+    def __init__(self, attrs):
+        self.items, self.reads = list(attrs.items()), 0
+
+    @property
+    def user_attrs(self):
+        self.reads += 1
+        return dict(self.items[:self.reads])
+
+
+def test_joining_waits_for_the_attributes_still_being_written():
+    from ur_surface_sim.tune import study as st
+    from ur_surface_sim.tune.space import parse_param
+
+    setup = st.StudySetup("j", "rgd", "fast", "angle", (parse_param("gamma=10:100"),))
+    joined = _JoinedStudy(setup.attrs())
+    st._agree(joined, setup, "sqlite:///x.db")  # no mismatch: it waited for all of them
+    assert joined.reads == len(setup.attrs())
+    other = st.StudySetup("j", "rgd", "fast", "force", setup.params)
+    with pytest.raises(st.StudyMismatchError, match="objective: 'angle', not 'force'"):
+        st._agree(_JoinedStudy(setup.attrs()), other, "sqlite:///x.db")
+    partial = _JoinedStudy(dict(list(setup.attrs().items())[:2]))  # a creator that died half way
+    with pytest.raises(st.StudyMismatchError, match="objective: None, not 'angle'"):
+        st._agree(partial, setup, "sqlite:///x.db", wait=0.2)
+
+
 def test_two_processes_share_one_sqlite_study(tmp_path):
     db = tmp_path / "shared.db"
     cmd = [sys.executable, "-m", "ur_surface.cli", "tune", *SHORT, "--estimator", "rgd",
