@@ -76,6 +76,7 @@ task:                         # the run's phases
                               #     tool z pointing down (base frame)
   move_speed: 0.1             # [m/s] moveL to the start pose
   move_acceleration: 0.5      # [m/s^2]
+  zero_ft_rest: 0.2           # [s] at rest before the F/T sensor is zeroed
   approach_speed: 0.005       # [m/s] along the start tool's +z until contact
   approach_max_distance: 0.05 # [m] no contact within this: fault NO_CONTACT
   contact_force_threshold: 2.0  # [N] contact when the force along the tool axis reaches this

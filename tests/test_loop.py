@@ -65,10 +65,13 @@ def test_sequence_completes_through_every_phase(session) -> None:
     assert log.complete
     phases = log.ticks["phase"]
     seen = [int(p) for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]]
-    assert seen == [Phase.APPROACH, Phase.SETTLE, Phase.FOLLOW, Phase.RETRACT]
+    assert seen == [Phase.ZERO_FT, Phase.APPROACH, Phase.SETTLE, Phase.FOLLOW, Phase.RETRACT]
     assert result.ticks == len(log.ticks)
-    # nothing is sent that the log does not show, and every sent command is finite
-    assert np.isfinite(log.vector("command_pose_base")).all()
+    # nothing is sent that the log does not show, and every sent command is finite; the rest
+    # before the zeroing sends nothing
+    commanded = phases >= Phase.APPROACH
+    assert np.isfinite(log.vector("command_pose_base")[commanded]).all()
+    assert np.isnan(log.vector("command_pose_base")[~commanded]).all()
 
 
 def test_follow_lasts_the_configured_robot_time(session) -> None:

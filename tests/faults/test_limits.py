@@ -109,9 +109,10 @@ def test_pose_deviation(tmp_path):
     run = run_mock(tmp_path, "limits.max_pose_deviation=0.0003", phase=None)
     d = check_safe_stop(run, FaultCode.DEVIATION)
     assert run.phase_of_row(d) is Phase.APPROACH
-    sent = run.log.vector("command_pose_base")[:d, :3]
-    actual = run.log.vector("tcp_pose_base")[:d, :3]
-    assert np.all(np.linalg.norm(sent - actual, axis=1) <= 0.0003)
+    approach = run.log.ticks["phase"][:d] == Phase.APPROACH  # the rest before it sends nothing
+    sent = run.log.vector("command_pose_base")[:d, :3][approach]
+    actual = run.log.vector("tcp_pose_base")[:d, :3][approach]
+    assert len(sent) > 10 and np.all(np.linalg.norm(sent - actual, axis=1) <= 0.0003)
     assert "deviates from the commanded" in run.result.message
 
 

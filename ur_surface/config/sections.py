@@ -352,6 +352,10 @@ class TaskConfig:
     )
     move_speed: float = spec(0.1, "m/s", "moveL speed to the start pose", gt=0.0, max=1.0)
     move_acceleration: float = spec(0.5, "m/s^2", "moveL acceleration", gt=0.0, max=5.0)
+    zero_ft_rest: float = spec(
+        0.2, "s", "at rest after the move, before the F/T sensor is zeroed (the move's "
+        "deceleration and ringing leave the reading)", min=0.0, max=5.0
+    )
     approach_speed: float = spec(
         0.01, "m/s", "approach speed along the tool z axis", gt=0.0, max=0.1
     )

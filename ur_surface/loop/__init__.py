@@ -3,7 +3,7 @@
 Phases (:class:`Phase`, logged per tick in ``phase``):
 
 1. ``MOVE_TO_START`` -- ``move_l`` to ``task.start_pose_base`` (blocking);
-2. ``ZERO_FT`` -- zero the F/T sensor (the tool is in free space);
+2. ``ZERO_FT`` -- rest ``task.zero_ft_rest``, then zero the F/T sensor (the tool is in free space);
 3. ``APPROACH`` -- servoL stream along the start tool's +z at ``task.approach_speed`` until the
    contact force along the tool axis reaches ``task.contact_force_threshold`` on
    ``task.contact_confirm_ticks`` ticks in a row (fault ``NO_CONTACT`` after

@@ -191,6 +191,19 @@ class ServoLoop(TickSteps):
         return check_robot_status(self.raw)
 
     def _zero_ft(self) -> int:
+        """Rest ``task.zero_ft_rest`` (logged ticks, no motion), then zero the F/T sensor.
+
+        Right after a moveL the reading still holds the tool's inertial force from the
+        deceleration and the arm's ringing, through the sensor's own filter; a zero taken then
+        offsets every later reading (about 0.5 N with a 1 kg tool after a 0.5 m/s^2 stop).
+        """
+        rest = self.config.task.zero_ft_rest
+        if rest > 0.0:
+            code = self.guard.reset(self.raw)
+            self._last_timestamp = self.raw.timestamp
+            code = code or self._servo_phase(Phase.ZERO_FT, self._rest_tick, rest)
+            if code:
+                return code
         self.phase = Phase.ZERO_FT
         try:
             self.driver.zero_ft_sensor()
@@ -267,7 +280,7 @@ class ServoLoop(TickSteps):
 
     def _fill_phase_columns(self, phase: Phase) -> None:
         """Columns a phase does not compute hold NaN (never a stale value)."""
-        if phase == Phase.APPROACH:
+        if phase <= Phase.APPROACH:
             for v in (self.contact_velocity_base, self.normal_est, self.desired_pose_base,
                       self.compliant_pose_base, self.path_normal_base):
                 v[:] = math.nan
@@ -325,6 +338,17 @@ class ServoLoop(TickSteps):
             code = code or self._send(self.compliant_pose_base)  # limits -> servo_l -> watchdog
         code = self._log(code)
         return self._end_period(code)
+
+    def _rest_tick(self, t_phase: float) -> int:
+        """Read, check and log the state; no command (the arm rests); kick the watchdog."""
+        self._begin_period()
+        code = self._read()
+        if not code:
+            try:
+                self.driver.kick_watchdog()
+            except ConnectionLostError:
+                code = FaultCode.CONNECTION_LOST
+        return self._end_period(self._log(code))
 
     def _approach_tick(self, t_phase: float) -> int | None:
         """Stream a target moving along the start tool z.

@@ -158,7 +158,7 @@ class TickSteps:
         r[i_est] = estimator.status
         r[i_backoff] = self.backoff.active
         r[self._i_speed_scaling] = self.state.speed_scaling
-        if phase != _APPROACH:
+        if phase > _APPROACH:  # SETTLE, FOLLOW, RETRACT (ZERO_FT and APPROACH: NaN)
             self.normal_est[...] = estimator.normal
             r[self._i_excitation] = estimator.excitation
             if phase != _RETRACT:
