@@ -278,8 +278,10 @@ def check_safe_stop(run: Run, code: int, exit_code: int = 1) -> int:
     assert "servo_stop" in names, names
     i_stop = names.index("servo_stop")
     sent = [e for e in after if e.name in MOTION]
-    if code.name in ("SERVO_REJECTED", "CONNECTION_LOST") and sent:
-        # the refused (False) or failed (raised: ok None) servoL is the detection itself
+    refused = [e for e in sent if e.name == "servo_l" and e.ok is not True]
+    if sent and (code.name in ("SERVO_REJECTED", "CONNECTION_LOST") or refused):
+        # the refused (False) or failed (raised: ok None) servoL is the detection itself (a
+        # refusal is named by the stop behind it when the state shows one: PROGRAM_STOPPED...)
         assert len(sent) == 1 and sent[0].ok is not True, [(e.name, e.ok) for e in sent]
     elif code.name in END_OF_TICK:  # this tick's command went out before the detection
         assert all(after.index(e) < i_stop for e in sent) and len(sent) <= 1
