@@ -91,7 +91,7 @@ def main(args: argparse.Namespace) -> int:
     from ur_surface.identify.experiments import IdentifyLoop
 
     config, problem = _checked_config(args, IdentifyLoop.plan)
-    if problem:
+    if config is None or problem:
         return _error(problem)
 
     from ur_surface.commands.run import connect
@@ -117,7 +117,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _checked_config(args: argparse.Namespace, plan) -> tuple[object, str | None]:
-    """The validated config and the first check before connecting that fails (None: none)."""
+    """The validated config (None if it is not) and the first pre-connect check that fails."""
     from ur_surface.config import ConfigError, load_config
 
     overrides = list(args.set)

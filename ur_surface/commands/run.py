@@ -157,7 +157,7 @@ def connect(config: Config, mock: bool, command: str):
 def main(args: argparse.Namespace) -> int:
     """Run the subcommand with the parsed ``args``; return the exit status."""
     config, problem = _checked_config(args)
-    if problem:
+    if config is None or problem:
         return _error(problem)
     from ur_surface.live import LiveError, open_live
 
@@ -184,7 +184,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _checked_config(args: argparse.Namespace) -> tuple[Config | None, str]:
-    """The validated config and the first check before connecting that fails ("": none)."""
+    """The validated config (None if it is not) and the first pre-connect check that fails."""
     from ur_surface.preflight.inputs import output_dir_problem, positive_seconds_problem
 
     if args.paced and not args.mock:
