@@ -71,6 +71,8 @@ def main(args: argparse.Namespace) -> int:
     problem = output_dir_problem(out, "--out")
     if problem:
         print(f"ur-surface sim: {problem}", file=sys.stderr)
+        if live:
+            live.close()
         return 2
     args.out = str(out)
     jobs = experiment.make_jobs(args.config, scenarios, args.out, estimators, args.overrides,
