@@ -289,6 +289,38 @@ def test_force_bias_learned_at_the_papers_speed_on_a_part_that_does_not_move():
     assert np.mean(errors[-5000:]) < 0.5 * np.mean(errors_default[-5000:])
 
 
+def payload_leak(normals, dm):
+    """(N, 3) a payload mass error's leak ``dm (g - Q g)`` [N], base axes, ``Q`` the shortest
+    rotation from ``normals[0]`` (the sensor zeroed there) to each normal (the tool follows)."""
+    from scipy.spatial.transform import Rotation
+
+    g = np.array([0.0, 0.0, -9.81])
+    out = np.empty_like(normals)
+    for k, n in enumerate(normals):
+        axis = np.cross(normals[0], n)
+        s = np.linalg.norm(axis)
+        rot = Rotation.from_rotvec(axis / s * math.atan2(s, normals[0] @ n)) if s > 1e-12 else (
+            Rotation.identity())
+        out[k] = dm * (g - rot.apply(g))
+    return out
+
+
+def test_payload_error_learned_on_a_part_that_does_not_move():
+    # a static sphere R 0.3 m, the 50 mm circle at 0.05 Hz, a 0.2 kg payload error: its leak
+    # changes with the tilt (up to 0.64 N), which a constant bias cannot follow; payload_rate
+    # learns the mass error itself
+    normals, vs = sphere_circle(0.3, 0.05, 0.05, 60.0)
+    fs = contact_forces(normals, vs, noise=0.3) + payload_leak(normals, 0.2)
+    bias_only = run(fusion(n0=normals[0], bias_speed=0.01), vs, fs, truth=normals)
+    est = fusion(n0=normals[0], bias_speed=0.01, payload_rate=100.0)
+    errors = run(est, vs, fs, truth=normals)
+    assert 0.1 < est._dm < 0.3  # [kg], 0.15 measured
+    assert np.mean(errors[-5000:]) < 0.5 * np.mean(bias_only[-5000:])  # 0.44 vs 1.79 deg
+    assert np.mean(errors[-5000:]) < math.radians(0.7)
+    est.reset()
+    assert est._dm == 0.0
+
+
 def test_friction_learning_on_a_static_surface():
     vs = circle_velocities(30.0, freq=0.2)
     fs = contact_forces(N_TRUE, vs, noise=0.3)

@@ -104,12 +104,14 @@ def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
 
 def test_static_cylinder_at_the_papers_speed_on_a_part_that_does_not_move(tmp_path):
     # R 0.1 m, a 30 mm circle at 0.05 Hz; what limits it is the F/T drift and the payload leak
-    # (0.56 deg without the force errors): told that the part does not move (bias_speed), fusion
-    # learns them from the velocity at this slow speed too
-    code, message, ticks = run(tmp_path, "fusion", (*CYLINDER, "estimator.fusion.bias_speed=0.01"),
+    # (0.56 deg without the force errors): told that the part does not move (bias_speed,
+    # payload_rate), fusion learns the drift and the payload's mass error from the velocity at
+    # this slow speed too (1.61 deg with the defaults, 1.37 deg with bias_speed alone)
+    code, message, ticks = run(tmp_path, "fusion", (*CYLINDER, "estimator.fusion.bias_speed=0.01",
+                                                    "estimator.fusion.payload_rate=100"),
                                duration=30.0)
     assert code == 0, message
-    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.6  # 1.37 deg measured
+    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0  # 0.86 deg measured (0.65-0.86, 5 seeds)
 
 
 # --- each force error alone at three times its realistic level (config/paper.yaml) -----------

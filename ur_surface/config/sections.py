@@ -181,6 +181,8 @@ class FusionParams:
                             "where the tool slides fast (0: off)", min=0.0)
     bias_speed: float = spec(0.2, "m/s", "slip speed at which the force bias is learned at half "
                              "its rate (0.01 on a part that does not move)", gt=0.0)
+    payload_rate: float = spec(0.0, "-", "learning gain of a payload mass error beside the force "
+                               "bias (0: off; 100 on a part that does not move)", min=0.0)
 
 
 #: estimator name (``make_estimator``) -> field of :class:`EstimatorConfig` holding its table

@@ -17,7 +17,7 @@ __all__ = ["Fusion"]
 
 #: parameters that may be zero (friction-free contact, friction learning off)
 _MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass", "rate_gain", "curvature_gain",
-                "bias_rate")
+                "bias_rate", "payload_rate")
 _D_MAX_SQ = 0.5 ** 2  #: [rad^2] beyond this disagreement the tool is not sliding (see d)
 _ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inertia compensation)
 _MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
@@ -26,6 +26,7 @@ _BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0
 _DIP_LO, _DIP_HI = 0.25, 0.6
 _DIP_INV = 1.0 / (_DIP_HI - _DIP_LO)
 _BIAS_FORCE = 0.6  #: [-] ... and only above this fraction of the low-passed normal force
+_G = 9.81  #: [m/s^2] gravity, along -z of the base frame (payload leak)
 
 
 class Fusion(Estimator):
@@ -139,6 +140,18 @@ class Fusion(Estimator):
     bias at 157 mm/s costs up to about 3.5 deg over the first 30 s (1.3 deg with
     ``bias_rate`` 0), 0.4 deg once learned (80 s).
 
+    Payload error (``payload_rate`` > 0): a payload mass error ``dm`` leaks
+    ``dm (g - R R0^T g)`` into the reading (``R``, ``R0`` the sensor's orientation now and at
+    the zero, ``g = (0, 0, -9.81)`` m/s^2 in base axes), a bias that grows with the tilt. The
+    tool follows the estimate, so ``R R0^T`` is taken as the shortest rotation ``Q`` from the
+    initial normal ``n0`` (the tool axis where the sensor was zeroed) to ``n``:
+    ``L = g - Q g`` [N/kg], and ``dm`` is learned beside ``b`` from the same step,
+    ``dm <- dm + payload_rate (db . L) / |g|^2``, the force bias being ``b + dm L``.
+    Observable only where ``b`` is, and on a moving part the part's motion correlates with
+    the tilt and is learned with the wrong sign: a part that does not move only (with
+    ``bias_speed`` 0.01). Assumes the base's z-axis is vertical and the tool turned only as
+    the estimate did since the zero.
+
     Friction (``friction`` = ``mu``, the coefficient the ``identify`` command measures): fixed
     unless ``friction_rate`` > 0, then learned by LMS on the friction ratio along the measured
     velocity, ``mu <- mu + dt friction_rate c g (-(f . v) / (f_n |v|) - mu)`` with
@@ -156,7 +169,8 @@ class Fusion(Estimator):
     ``D`` lowers the force's weight: a bias seen along the slip is only half of it on average);
     ``curvature_gain`` = 3 [1/s^2]; ``curvature_speed`` = 0.02 [m/s]; ``curvature_memory``
     = 10 [s]; ``rate_gain`` = 0 [1/s^2] (off); ``rate_memory`` = 2 [s]; ``bias_rate`` = 0.2
-    [1/s]; ``bias_speed`` = 0.2 [m/s] (0.01 on a part that does not move).
+    [1/s]; ``bias_speed`` = 0.2 [m/s] (0.01 on a part that does not move); ``payload_rate``
+    = 0 [-] (off; 100 on a part that does not move).
 
     Rate: where the force dominates (at standstill, or sliding slower than ``surface_speed``
     times ``f_n / force_noise``) the error decays at ``gamma`` [1/s] in every tangent direction
@@ -178,9 +192,9 @@ class Fusion(Estimator):
     friction and disagreement unchanged); a missing force (``force_base=None``) is refused too.
 
     Memory: the friction estimate, ``D``, the acceleration filter, the curvature ``W``, the
-    force bias ``b`` and the turn rate ``r``. Without contact the estimate is held; at
-    standstill in contact the turn rate moves it beyond what the force does by at most
-    ``|r| rate_memory``
+    force bias ``b``, the payload error ``dm`` and the turn rate ``r``. Without contact the
+    estimate is held; at standstill in contact the turn rate moves it beyond what the force
+    does by at most ``|r| rate_memory``
     (:meth:`memory_bound`). Runs at standstill (``runs_at_standstill``).
     """
 
@@ -206,6 +220,7 @@ class Fusion(Estimator):
         "curvature_memory": 10.0,
         "bias_rate": 0.2,
         "bias_speed": 0.2,
+        "payload_rate": 0.0,
     }
 
     def __init__(self, initial_normal, **params: float) -> None:
@@ -230,6 +245,7 @@ class Fusion(Estimator):
         self._inv_tw = 1.0 / p["curvature_memory"]
         self._kb = p["bias_rate"]
         self._vb_sq = p["bias_speed"] ** 2
+        self._kp = p["payload_rate"] / (_G * _G)
         self._reset_state()
 
     @classmethod
@@ -252,6 +268,9 @@ class Fusion(Estimator):
         self._w = (0.0,) * 6
         self._bx = self._by = self._bz = 0.0  # learned force bias [N], base axes
         self._fn_lp = 0.0  # normal force low-passed over disagreement_time [N]
+        self._dm = 0.0  # learned payload mass error [kg]
+        self._n0 = (self._nx, self._ny, self._nz)  # the tool axis at the zero (payload leak)
+        self._L = (0.0, 0.0, 0.0)  # the payload leak per kg, g - Q g [N/kg], base axes
 
     def _advance(self, vx, vy, vz, speed_sq, dt):  # never called: uses_force routes around it
         return 0.0, 0.0, 0.0
@@ -267,7 +286,8 @@ class Fusion(Estimator):
         vt_sq = tx * tx + ty * ty + tz * tz
         den = vt_sq + self._vs_sq
         k = self._mu * fn / math.sqrt(den)  # f_c = f + mu f_n u - b (+ m a)
-        cx, cy, cz = fx + k * tx - self._bx, fy + k * ty - self._by, fz + k * tz - self._bz
+        bx, by, bz = self._payload_bias() if self._kp else (self._bx, self._by, self._bz)
+        cx, cy, cz = fx + k * tx - bx, fy + k * ty - by, fz + k * tz - bz
         if self._mass:
             m = self._mass
             self._accelerate(vx, vy, vz, dt)
@@ -367,6 +387,20 @@ class Fusion(Estimator):
         self._bx += k * tx
         self._by += k * ty
         self._bz += k * tz
+        if self._kp:
+            lx, ly, lz = self._L
+            self._dm += self._kp * k * (tx * lx + ty * ly + tz * lz)
+
+    def _payload_bias(self):
+        """The force bias ``b + dm L`` [N]; stores ``L = g - Q g`` [N/kg] (``Q``: n0 to n)."""
+        ox, oy, oz = self._n0
+        nx, ny, nz = self._nx, self._ny, self._nz
+        ax, ay, az = oy * nz - oz * ny, oz * nx - ox * nz, ox * ny - oy * nx  # n0 x n
+        c = ox * nx + oy * ny + oz * nz  # > 0: the estimate stays in n0's hemisphere
+        h = -_G * az / (1.0 + c)  # Q g = c g + a x g + a (a . g) / (1 + c), g = (0, 0, -G)
+        lx, ly, lz = self._L = (_G * ay - ax * h, -_G * ax - ay * h, _G * c - _G - az * h)
+        dm = self._dm
+        return self._bx + dm * lx, self._by + dm * ly, self._bz + dm * lz
 
     def _accelerate(self, vx, vy, vz, dt) -> None:
         """Low-passed finite-difference acceleration of the contact point [m/s^2]."""
