@@ -251,3 +251,11 @@ def test_a_dead_server_process_stops_the_view_not_the_run(tmp_path, capsys):
     assert time.monotonic() - t0 < 5.0
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "live view" in err and "the live server stopped" in err
+
+
+def test_a_view_closed_before_it_is_attached_ends_its_server_at_once():
+    view = LiveView("127.0.0.1", 0)  # e.g. the command stops on a bad --out before running
+    t0 = time.monotonic()
+    view.close()
+    assert time.monotonic() - t0 < 5.0
+    assert not view._process.is_alive() and view._process.exitcode == 0 and view.error is None

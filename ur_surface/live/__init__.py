@@ -25,6 +25,7 @@ client could use to act on the robot: it only publishes.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import multiprocessing
 import os
 import sys
@@ -225,7 +226,10 @@ class LiveView:
             return
         self._closed = True
         self._stop.set()
-        if self._thread is not None and self._thread.is_alive():
+        if self._thread is None:  # never attached: the server waits for the layout
+            with contextlib.suppress(OSError):
+                self._control.send(("close",))
+        elif self._thread.is_alive():
             self._thread.join()
         self._rows.close()  # end of file: the server publishes what it has and stops
         reply = self._reply(CLOSE_TIMEOUT)

@@ -5,8 +5,9 @@ that encoding and sending, which hold the interpreter lock of the process doing 
 hold the servo loop's. The two talk over two pipes and share four counters:
 
 - ``control`` (duplex): the server sends ``("port", port)`` once it listens, or
-  ``("error", text)`` if it cannot; the view sends ``("attach", columns)`` with the row layout;
-  at the end the server sends ``("done", error text or None)``;
+  ``("error", text)`` if it cannot; the view sends ``("attach", columns)`` with the row layout
+  (or ``("close",)`` when it closes without having attached); at the end the server sends
+  ``("done", error text or None)``;
 - ``rows`` (view -> server): one message per row, the row's float64 bytes; the server drains
   what is waiting and publishes the newest. End of file (the view closed it, or its process
   died) ends the server;
