@@ -170,18 +170,22 @@ PAPER = Path(__file__).resolve().parents[1] / "config" / "paper.yaml"
 def packed_by_name(loop) -> dict[str, float | np.ndarray]:
     """What the tick's row must hold, read from the loop's objects by column name."""
     ctrl, phase = loop.controller, loop.phase
+    resting = phase == Phase.ZERO_FT  # the rest before the zero: nothing sent, nothing estimated
     out: dict[str, float | np.ndarray] = {
         "t": loop.state.timestamp, "phase": float(phase),
         "controller_status": float(ctrl.status), "estimator_status": float(ctrl.estimator.status),
         "backoff": float(loop.backoff.active), "dt": loop.dt, "fault": 0.0,
         "tcp_pose_base": loop.state.tcp_pose_base.copy(),
-        "command_pose_base": loop.limiter.last_command.copy(),
+        "command_pose_base": np.full(6, np.nan) if resting else loop.limiter.last_command.copy(),
     }
-    if phase != Phase.APPROACH:
+    if phase > Phase.APPROACH:
         out["normal_est"] = np.array(ctrl.normal, dtype=float)
         out["excitation"] = ctrl.estimator.excitation
-    if phase not in (Phase.APPROACH, Phase.RETRACT):
-        out["desired_pose_base"] = np.array(ctrl.desired_pose_base, dtype=float)
+        if phase != Phase.RETRACT:
+            out["desired_pose_base"] = np.array(ctrl.desired_pose_base, dtype=float)
+    else:
+        out["normal_est"] = np.full(3, np.nan)
+        out["desired_pose_base"] = np.full(6, np.nan)
     return out
 
 
@@ -204,7 +208,7 @@ def test_log_row_is_packed_by_name(tmp_path, estimator, seed):
     with driver:
         result = run_session(config, driver, log_dir=tmp_path, log_name=f"{estimator}{seed}",
                              on_tick=on_tick, handle_signals=False)
-    assert {Phase.APPROACH, Phase.FOLLOW} <= set(checked), result.message
+    assert {Phase.ZERO_FT, Phase.APPROACH, Phase.FOLLOW} <= set(checked), result.message
 
 
 # --- feed-forward: the float reference against NumPy ----------------------------------------
