@@ -2,8 +2,8 @@
 
     python tools/bench.py                      # every case, 100 000 calls each
     python tools/bench.py --only tick          # the whole servo-loop tick only
-    python tools/bench.py --only tick --repeat 5   # issue 3's figure (see below)
-    python tools/bench.py --only tick --repeat 5 --estimator fusion  # issue 10
+    python tools/bench.py --only tick --repeat 5   # the tick target (see below)
+    python tools/bench.py --only tick --repeat 5 --estimator fusion
     python tools/bench.py --only estimator,admittance.step --calls 200000
     python tools/bench.py --only tick,live.tick --repeat 5   # --live's cost, back to back
     python tools/bench.py --only tick,live.tick --repeat 5 --paced --calls 15000  # at 500 Hz
@@ -68,12 +68,11 @@ import scipy
 
 # bench_cases and bench_tick are beside this script (its folder is first on sys.path)
 from bench_cases import BASELINE, CASES, Call, Case
-from bench_tick import (  # noqa: F401  (time_tick, BenchDriver: for tools/instructions.py)
+from bench_tick import (  # noqa: F401  (time_tick: for tools/instructions.py)
     PACED,
     TICK_ESTIMATOR,
     TICK_EXTRA,
     TICK_TARGET_US,
-    BenchDriver,
     time_tick,
 )
 

@@ -151,7 +151,6 @@ class LiveView:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.offered = 0  #: new rows the feeding thread found (one per wake at most)
-        self.sent = 0  #: rows written to the server process
         self.skipped = 0  #: rows not written because the server process was behind
         self.error: str | None = None  #: the first error, if any (the server's or the thread's)
         self.cpu_time = 0.0  #: CPU time [s] of the feeding thread (this process)
@@ -275,7 +274,6 @@ class LiveView:
                 self.offered += 1
                 try:
                     send(row)
-                    self.sent += 1
                 except BlockingIOError:  # the server process is behind: this row is skipped
                     self.skipped += 1
                 self.cpu_time = time.thread_time() - cpu0
