@@ -31,6 +31,7 @@ import numpy as np
 
 from ur_surface.config import Config, load_config
 from ur_surface.drivers.base import Driver, RobotState
+from ur_surface.faults import FaultCode
 from ur_surface.log import RunLog, load_log
 from ur_surface.loop import ServoLoop, SessionResult, run_session
 from ur_surface.phases import Phase
@@ -303,7 +304,10 @@ def check_safe_stop(run: Run, code: int, exit_code: int = 1) -> int:
     t = ticks["t"]
     assert np.all(np.isfinite(t)) and np.all(np.diff(t[:d]) >= 0.0)  # up to the fault
     assert not ticks["fault"][:d].any(), f"fault logged before the stop: {run.detection_tick}"
-    assert ticks["fault"][d] == int(code), f"the last row's fault is {ticks['fault'][d]}"
+    # the last row holds what its tick saw: a refused servoL is SERVO_REJECTED there, and the
+    # run's fault (the meta's) names the stop found behind it after the arm was stopped
+    seen = {int(code), int(FaultCode.SERVO_REJECTED)} if refused else {int(code)}
+    assert ticks["fault"][d] in seen, f"the last row's fault is {ticks['fault'][d]}"
     return d
 
 
