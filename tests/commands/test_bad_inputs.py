@@ -110,3 +110,37 @@ def test_bad_config_files(capsys, tmp_path, no_connect, data, words) -> None:
     assert cli.main(["run", "--config", str(f), "--mock"]) == 2
     line = one_line(capsys)
     assert words in line and str(f) in line
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--tool-cog", "a,b,c"], "--tool-cog expects X,Y,Z in metres, got 'a,b,c'"),
+    (["--tool-cog", "0,0"], "--tool-cog expects X,Y,Z in metres"),
+    (["--wire-log", "DIR/missing/wire.log"], "--wire-log: cannot open"),
+])
+def test_fake_robot_refuses(capsys, tmp_path, monkeypatch, args, words) -> None:
+    from ur_surface_sim.fake_controller import app
+
+    def refuse(*a, **k):
+        raise AssertionError("the fake was started for a bad invocation")
+
+    monkeypatch.setattr(app, "run_fake", refuse)
+    args = [a.replace("DIR", str(tmp_path)) for a in args]
+    assert cli.main(["fake-robot", "--config", CONFIG, *args]) == 2
+    assert words in one_line(capsys)
+
+
+def test_fake_robot_closes_its_wire_log(tmp_path, monkeypatch) -> None:
+    from ur_surface_sim.fake_controller import app
+
+    seen = {}
+
+    def fake(*a, wire_log, **k):
+        wire_log("hello")
+        seen["wire_log"] = wire_log
+
+    monkeypatch.setattr(app, "run_fake", fake)
+    path = tmp_path / "wire.log"
+    assert cli.main(["fake-robot", "--config", CONFIG, "--wire-log", str(path)]) == 0
+    assert path.read_text() == "hello\n"
+    with pytest.raises(ValueError, match="closed file"):
+        seen["wire_log"]("after the run")

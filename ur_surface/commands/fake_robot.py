@@ -78,16 +78,23 @@ def main(args: argparse.Namespace) -> int:
         live = open_live(args.live, "fake-robot")
     except LiveError as exc:
         return _error(str(exc))
-    wire = _wire_log(args.wire_log) if args.wire_log else None
+    try:
+        wire_file = open(args.wire_log, "a") if args.wire_log else None  # noqa: SIM115
+    except OSError as exc:
+        if live is not None:
+            live.close()
+        return _error(f"--wire-log: cannot open {args.wire_log}: {exc.strerror}")
     try:
         run_fake(cfg.sim, addresses, faults, frequency=args.frequency,
-                 duration=args.duration, wire_log=wire, priority=args.priority,
+                 duration=args.duration, wire_log=_wire_log(wire_file), priority=args.priority,
                  arm_options=arm_options, live=live)
     except OSError as exc:
         return _error(f"cannot serve: {exc} (is another fake controller running?)")
     except ValueError as exc:
         return _error(str(exc))
     finally:
+        if wire_file is not None:
+            wire_file.close()
         if live is not None:
             live.close()
     return 0
@@ -115,9 +122,10 @@ def _checked_options(args: argparse.Namespace) -> tuple[dict[str, str], list, di
     return addresses, faults, arm_options
 
 
-def _wire_log(path: str):
-    """A function appending each line it is given to the file at ``path`` (open for the run)."""
-    fh = open(path, "a")  # noqa: SIM115 - open for the whole run
+def _wire_log(fh):
+    """A function appending each line it is given to the open text file ``fh``; None for None."""
+    if fh is None:
+        return None
 
     def wire(text: str) -> None:
         fh.write(text + "\n")
@@ -138,7 +146,10 @@ def _arm_options(args: argparse.Namespace) -> dict:
             raise ValueError(f"--tool-mass must be in 0..50 kg, got {args.tool_mass}")
         options["tool_mass"] = args.tool_mass
     if args.tool_cog is not None:
-        cog = [float(v) for v in args.tool_cog.split(",")]
+        try:
+            cog = [float(v) for v in args.tool_cog.split(",")]
+        except ValueError:
+            cog = []
         if len(cog) != 3 or not all(math.isfinite(v) and abs(v) < 1.0 for v in cog):
             raise ValueError(f"--tool-cog expects X,Y,Z in metres, got {args.tool_cog!r}")
         options["tool_cog"] = cog
