@@ -124,7 +124,9 @@ class AdaptiveAdmittanceController:
         self.q_d_wxyz = (1.0, 0.0, 0.0, 0.0)
         #: compliant orientation R_c = R_e R_d of the last :meth:`admit`, (w, x, y, z)
         self.q_c_wxyz = (1.0, 0.0, 0.0, 0.0)
-        self.desired_pose_base = np.zeros(6)  #: x_d + rotvec(R_d) [m, rad], for the log
+        #: the desired pose of the last :meth:`admit`, x_d + rotvec(R_d) [m, rad], base frame,
+        #: as six floats (the log's ``desired_pose_base``; :attr:`desired_pose_base` as an array)
+        self.desired_pose_floats = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self._last_rotvec_c = (0.0, 0.0, 0.0)  # continuity references (floats)
         self._last_rotvec_d = (0.0, 0.0, 0.0)
         self.status = ControllerStatus.OK
@@ -151,6 +153,14 @@ class AdaptiveAdmittanceController:
         """Current outward normal estimate ``n_hat`` (3,), base frame (read-only view)."""
         return self.estimator.normal
 
+    @property
+    def desired_pose_base(self) -> np.ndarray:
+        """Desired pose (6,) of the last :meth:`admit` (or :meth:`reset`), x_d + rotvec(R_d).
+
+        [m, rad], base frame; a new array (the tick keeps :attr:`desired_pose_floats`).
+        """
+        return np.array(self.desired_pose_floats)
+
     def reset(
         self,
         tcp_pose_base: np.ndarray,
@@ -174,8 +184,7 @@ class AdaptiveAdmittanceController:
         self.admittance.reset(x_e=pose[:3] - p_d, R_e=R_act @ self.R_d_base.T)
         self._last_rotvec_c = self._last_rotvec_d = tuple(float(v) for v in pose[3:6])
         self.q_c_wxyz = quat_wxyz_from_rotvec(*self._last_rotvec_c)
-        self.desired_pose_base[:3] = p_d
-        self.desired_pose_base[3:] = pose[3:6]
+        self.desired_pose_floats = (*(float(v) for v in p_d), *self._last_rotvec_d)
         self.status = ControllerStatus.OK
 
     # --- the named steps of one tick --------------------------------------------------------
@@ -227,7 +236,7 @@ class AdaptiveAdmittanceController:
 
     def align(self, R_ref_base: np.ndarray) -> None:
         """Algorithm 1 (tool z to ``-n_hat``, closest to ``R_ref_base``) and Algorithm 2 (gains)."""
-        nx, ny, nz = self.estimator.normal.tolist()
+        nx, ny, nz = self.estimator.normal_xyz
         self.q_d_wxyz = align_z_quat_wxyz(-nx, -ny, -nz, R_ref_base)
         # Algorithm 2 is applied inside the admittance step in closed form (step_aligned): the
         # matrices are never built per tick; :attr:`gains` builds them for whoever reads them
@@ -264,7 +273,7 @@ class AdaptiveAdmittanceController:
         m = plane_normal_base.tolist()
         shift = _ZERO3
         if tangent_plane:
-            shift = tangent_plane_shift(self.admittance._xs, self.estimator.normal.tolist(), m)
+            shift = tangent_plane_shift(self.admittance._xs, self.estimator.normal_xyz, m)
         out[0], out[1], out[2] = lead_point(
             position_d_base.tolist(), velocity_d_base.tolist(), acceleration_d_base.tolist(),
             lead, m, shift)
@@ -272,23 +281,25 @@ class AdaptiveAdmittanceController:
 
     def admit(
         self,
-        position_d_base: np.ndarray,
+        position_d_base: np.ndarray | tuple[float, float, float],
         wrench_ext_base: np.ndarray,
         f_desired: float,
         dt: float,
-        out: np.ndarray,
-        position_ref_base: np.ndarray | None = None,
+        out: np.ndarray | memoryview,
+        position_ref_base: np.ndarray | tuple[float, float, float] | None = None,
     ) -> ControllerStatus:
         """Eq. 16 (position) and ref. [21] (orientation): write the compliant pose into ``out``.
 
-        ``position_d_base`` (3,) desired position [m]; the desired orientation is the last
-        :meth:`align`'s ``R_d``; ``f_desired`` [N] the force magnitude to apply along
-        ``-n_hat`` (the loop lowers it while backing off); ``out`` (6,) [m, rad rotvec].
-        ``position_ref_base`` (3,) [m]: the reference the compliant offset is added to
-        (:meth:`lead_reference`; default ``position_d_base``); the log keeps ``x_d``.
-        Returns ``ADMITTANCE_REFUSED`` (``out`` untouched) when the step is refused.
+        ``position_d_base`` (3,) desired position [m] (an array or three floats); the desired
+        orientation is the last :meth:`align`'s ``R_d``; ``f_desired`` [N] the force magnitude
+        to apply along ``-n_hat`` (the loop lowers it while backing off); ``out`` (6,) [m, rad
+        rotvec], a float64 array or a writable memoryview of one (the loop's: its element
+        stores are cheaper). ``position_ref_base`` (3,) [m], array or floats: the reference the
+        compliant offset is added to (:meth:`lead_reference`; default ``position_d_base``); the
+        log keeps ``x_d`` (:attr:`desired_pose_floats`). Returns ``ADMITTANCE_REFUSED``
+        (``out`` untouched) when the step is refused.
         """
-        nx, ny, nz = self.estimator.normal.tolist()
+        nx, ny, nz = self.estimator.normal_xyz
         fx, fy, fz, mx, my, mz = wrench_ext_base.tolist()
         adm = self.admittance
         # eq. 16's input [f_e; mu_e] (admittance.wrench_error): f_e = f_d + wrench_ext[:3] with
@@ -300,17 +311,20 @@ class AdaptiveAdmittanceController:
         if status is not _ADMITTANCE_OK:
             self.status = _REFUSED
             return _REFUSED
-        ref = position_d_base if position_ref_base is None else position_ref_base
+        p = position_d_base
+        px, py, pz = p if type(p) is tuple else p.tolist()
+        ref = position_ref_base
+        if ref is None:
+            ref = px, py, pz
+        elif type(ref) is not tuple:
+            ref = ref.tolist()
         q_d = self.q_d_wxyz
-        out[0], out[1], out[2], q_c = adm.compliant_pose_floats(*ref.tolist(), q_d)
-        px, py, pz = position_d_base.tolist()
+        cx, cy, cz, q_c = adm.compliant_pose_floats(*ref, q_d)
         self.q_c_wxyz = q_c
         rx, ry, rz = self._last_rotvec_c = rotvec_from_quat_wxyz(q_c, *self._last_rotvec_c)
-        out[3], out[4], out[5] = rx, ry, rz
-        d = self.desired_pose_base
-        d[0], d[1], d[2] = px, py, pz
+        out[0], out[1], out[2], out[3], out[4], out[5] = cx, cy, cz, rx, ry, rz
         rx, ry, rz = self._last_rotvec_d = rotvec_from_quat_wxyz(q_d, *self._last_rotvec_d)
-        d[3], d[4], d[5] = rx, ry, rz
+        self.desired_pose_floats = (px, py, pz, rx, ry, rz)
         return self.status
 
     def step(

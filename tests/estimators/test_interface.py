@@ -112,6 +112,22 @@ def test_update_returns_read_only_view_of_the_estimate(name):
     assert not np.array_equal(out, before)  # changed in place: callers copy to keep a value
     assert est.status is UpdateStatus.OK
 
+@pytest.mark.parametrize("any_name", sorted(ESTIMATORS))
+def test_the_float_estimate_is_the_array_estimate(any_name):
+    # normal_xyz (the tick's floats) and normal (the array) hold the same numbers after
+    # construction, every update (used or refused) and a reset; fusion gets a contact force
+    rng = np.random.default_rng(3)
+    est = make_estimator(any_name, initial_normal=rotated(N_TRUE, T1, 30.0))
+    assert est.normal_xyz == tuple(est.normal.tolist())
+    for k in range(200):
+        velocity = rng.normal(size=3) * 0.05 if k % 50 else np.array([np.nan, 0.0, 0.0])
+        est.update(velocity, DT, 10.0 * N_TRUE + rng.normal(size=3))
+        assert est.status is (UpdateStatus.OK if k % 50 else UpdateStatus.NON_FINITE), k
+        assert est.normal_xyz == tuple(est.normal.tolist()), k
+    est.reset(np.array([0.0, 1.0, 1.0]))
+    assert est.normal_xyz == tuple(est.normal.tolist())
+
+
 
 def test_estimate_has_unit_norm_after_every_update(name):
     rng = np.random.default_rng(7)

@@ -106,7 +106,13 @@ class Estimator(ABC):
         self._n = np.empty(3)
         self._view = self._n.view()
         self._view.flags.writeable = False
+        #: the same array as a memoryview: three element stores through it cost about half of
+        #: numpy's ``a[i] = x`` (the update writes the estimate every tick)
+        self._n_stores = memoryview(self._n)
         self._nx = self._ny = self._nz = 0.0
+        #: the estimate ``n_hat`` as three floats (x, y, z), base frame: the same values as
+        #: :attr:`normal`, for per-tick readers that work on floats (read-only by convention)
+        self.normal_xyz = (0.0, 0.0, 0.0)
         self._status = UpdateStatus.INITIAL
         self.reset(initial_normal)
 
@@ -254,7 +260,8 @@ class Estimator(ABC):
         inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
         nx, ny, nz = nx * inv, ny * inv, nz * inv
         self._nx, self._ny, self._nz = nx, ny, nz
-        n = self._n
+        self.normal_xyz = (nx, ny, nz)
+        n = self._n_stores
         n[0] = nx
         n[1] = ny
         n[2] = nz
@@ -304,7 +311,8 @@ class Estimator(ABC):
             if norm < 1e-9:
                 raise ValueError(f"initial_normal must be non-zero, got {initial_normal!r}")
             self._nx, self._ny, self._nz = (float(c) / norm for c in n0)
-            self._n[:] = (self._nx, self._ny, self._nz)
+            self.normal_xyz = (self._nx, self._ny, self._nz)
+            self._n[:] = self.normal_xyz
             self._hx, self._hy, self._hz = self._nx, self._ny, self._nz
         self._max_speed_sq = self.MAX_SPEED * self.MAX_SPEED
         self._max_force_sq = self.MAX_FORCE * self.MAX_FORCE

@@ -313,7 +313,7 @@ class ServoLoop(TickSteps):
             v_c = ctrl.contact_velocity(
                 state.tcp_pose_base, state.tcp_speed_base, self.contact_velocity_base
             )  # eq. 2
-            code, soft = self.force_monitor.check(wrench, ctrl.normal)
+            code, soft = self.force_monitor.check(wrench, ctrl.estimator.normal_xyz)
             f_desired = self.backoff.update(soft, self.f_desired)
             # eq. 4-5/10-11/12-15; only while following: in SETTLE the tool still moves along
             # the normal (the force is building up), so eq. 1 (n^T v = 0) does not hold yet.
@@ -330,12 +330,12 @@ class ServoLoop(TickSteps):
                     self.path, ctrl, t_path, self._p_d, self._R_path)
             ctrl.align(R_ref)  # Alg. 1 (z to -n_hat) and Alg. 2 (Mp..Ko)
             status = ctrl.admit(
-                self._p_d, wrench, f_desired, dt, self.compliant_pose_base, p_ref
+                self._p_d, wrench, f_desired, dt, self._compliant_stores, p_ref
             )  # eq. 16 + ref. [21]
             if not code and status is _ADMITTANCE_REFUSED:
                 code = LoopFault.CONTROLLER
             code = code or self._check_contact(self.force_monitor.normal_force)
-            code = code or self._send(self.compliant_pose_base)  # limits -> servo_l -> watchdog
+            code = code or self._send(self._compliant_stores)  # limits -> servo_l -> watchdog
         code = self._log(code)
         return self._end_period(code)
 

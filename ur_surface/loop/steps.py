@@ -59,6 +59,12 @@ class TickSteps:
         self.compliant_pose_base = w.view("compliant_pose_base")
         self.command_pose_base = w.view("command_pose_base")
         self.path_normal_base = w.view("path_normal_base")
+        # memoryviews of the columns the tick writes element by element (each store costs
+        # about half of numpy's ``a[i] = x``; the arrays above stay for everything else)
+        self._normal_stores = memoryview(self.normal_est)
+        self._desired_stores = memoryview(self.desired_pose_base)
+        self._compliant_stores = memoryview(self.compliant_pose_base)
+        self._command_stores = memoryview(self.command_pose_base)
         self._i = {name: w.index(name) for name, width, _ in TICK_COLUMNS if width == 1}
         i = self._i  # the per-tick columns, as plain ints (no dict look-up per tick)
         self._i_tick = (
@@ -124,10 +130,10 @@ class TickSteps:
             self._contact_low_ticks = 0
         return _NONE
 
-    def _send(self, target_pose_base: np.ndarray) -> int:
+    def _send(self, target_pose_base: np.ndarray | memoryview) -> int:
         """Limits -> servo_l -> kick watchdog."""
         code = self.limiter.limit(target_pose_base, self.state.tcp_pose_base,
-                                  self.command_pose_base, self.guard.quat)
+                                  self._command_stores, self.guard.quat)
         if code:
             return code
         try:
@@ -159,10 +165,12 @@ class TickSteps:
         r[i_backoff] = self.backoff.active
         r[self._i_speed_scaling] = self.state.speed_scaling
         if phase > _APPROACH:  # SETTLE, FOLLOW, RETRACT (ZERO_FT and APPROACH: NaN)
-            self.normal_est[...] = estimator.normal
+            n = self._normal_stores
+            n[0], n[1], n[2] = estimator.normal_xyz
             r[self._i_excitation] = estimator.excitation
             if phase != _RETRACT:
-                self.desired_pose_base[...] = ctrl.desired_pose_base
+                d = self._desired_stores
+                d[0], d[1], d[2], d[3], d[4], d[5] = ctrl.desired_pose_floats
         if self.driver.read_truth(self.normal_true):
             self._truth_in_row = True
         elif self._truth_in_row:  # a real arm: NaN once, not rewritten every tick

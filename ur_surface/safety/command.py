@@ -55,7 +55,7 @@ class CommandLimiter:
         self._max_rot = min(limits.max_step_rotation, limits.max_tcp_angular_speed * period)
         self._lo = tuple(float(v) for v in limits.workspace_min)
         self._hi = tuple(float(v) for v in limits.workspace_max)
-        self._last = np.zeros(6)
+        self._last = [0.0] * 6  # the last command, floats (replaced, never changed in place)
         self._last_xyz = (0.0, 0.0, 0.0)
         self._q_last = (1.0, 0.0, 0.0, 0.0)
         self._z_start = (0.0, 0.0, 1.0)
@@ -80,8 +80,8 @@ class CommandLimiter:
 
     @property
     def last_command(self) -> np.ndarray:
-        """The last command written (6,) (a view; copy to keep)."""
-        return self._last
+        """The last command written (6,) [m, rad rotvec], base frame (a new array)."""
+        return np.array(self._last)
 
     def reset(self, start_pose_base: np.ndarray) -> FaultCode:
         """Start from ``start_pose_base`` (6,): last command := it, tilt reference := its z-axis.
@@ -92,8 +92,8 @@ class CommandLimiter:
         if not _all_finite(np.asarray(start_pose_base, dtype=float)):
             self._ready = False
             return FaultCode.NONFINITE_POSE
-        self._last[:] = start_pose_base
-        self._last_xyz = (float(self._last[0]), float(self._last[1]), float(self._last[2]))
+        self._last = np.broadcast_to(np.asarray(start_pose_base, dtype=float), (6,)).tolist()
+        self._last_xyz = (self._last[0], self._last[1], self._last[2])
         self._q_last = _quat_from_rotvec(self._last)
         self._z_start = self._z_cmd = quat_wxyz_z_axis(self._q_last)
         self._ready = True
@@ -110,21 +110,22 @@ class CommandLimiter:
                 return FaultCode.WORKSPACE
         return _NONE
 
-    def _refuse(self, out: np.ndarray, code: FaultCode) -> FaultCode:
+    def _refuse(self, out: np.ndarray | memoryview, code: FaultCode) -> FaultCode:
         """A refused target: ``out`` is the last command (finite, not to be sent); ``code``."""
-        out[:] = self._last
+        out[0], out[1], out[2], out[3], out[4], out[5] = self._last
         return code
 
-    def limit(self, target_pose_base: np.ndarray, actual_pose_base: np.ndarray,
-              out: np.ndarray, actual_quat: tuple | None = None) -> FaultCode:
+    def limit(self, target_pose_base: np.ndarray | memoryview, actual_pose_base: np.ndarray,
+              out: np.ndarray | memoryview, actual_quat: tuple | None = None) -> FaultCode:
         """Write the clamped target into ``out`` (6,) and return the fault, if any.
 
-        ``actual_quat``: the orientation ``(w, x, y, z)`` of ``actual_pose_base`` if the caller
-        has it already (:attr:`SampleGuard.quat`); computed here otherwise. On a fault ``out``
-        is the last command (finite) and must not be sent.
+        ``target_pose_base`` and ``out`` (6,) [m, rad rotvec], base frame: float64 arrays or
+        memoryviews of them (the loop passes memoryviews of its log row: cheaper element
+        stores). ``actual_quat``: the orientation ``(w, x, y, z)`` of ``actual_pose_base`` if
+        the caller has it already (:attr:`SampleGuard.quat`); computed here otherwise. On a
+        fault ``out`` is the last command (finite) and must not be sent.
         """
         self._clamped = False
-        last = self._last
         t = target_pose_base.tolist()
         if not (self._ready and math.isfinite(sum(t))):
             return self._refuse(out, FaultCode.NONFINITE_COMMAND)
@@ -159,8 +160,8 @@ class CommandLimiter:
             )  # the equivalent closest to the target's own: no flip near pi
             self._clamped = True
         t[0], t[1], t[2] = pos
-        out[...] = t  # [...]: no slice object (half the cost of [:] on a (6,) array)
-        last[...] = out
+        out[0], out[1], out[2], out[3], out[4], out[5] = t
+        self._last = t
         self._last_xyz = pos
         self._q_last = q_out
         return _NONE

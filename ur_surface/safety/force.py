@@ -36,10 +36,15 @@ class ForceMonitor:
         self.force_norm = 0.0  #: ``|f_ext|`` of the last check [N]
         self.normal_force = 0.0  #: f_ext . n_hat of the last check [N] (> 0 pressing)
 
-    def check(self, wrench_ext_base: np.ndarray, n_hat: np.ndarray) -> tuple[FaultCode, bool]:
-        """``wrench_ext_base`` (6,) [N, Nm] exerted by the environment on the tool, base axes."""
-        fx, fy, fz = wrench_ext_base[:3].tolist()
-        nx, ny, nz = n_hat.tolist()
+    def check(
+        self, wrench_ext_base: np.ndarray, n_hat: np.ndarray | tuple[float, float, float]
+    ) -> tuple[FaultCode, bool]:
+        """``wrench_ext_base`` (6,) [N, Nm] exerted by the environment on the tool, base axes.
+
+        ``n_hat`` (3,): an array or three floats (the estimator's ``normal_xyz``).
+        """
+        fx, fy, fz, _, _, _ = wrench_ext_base.tolist()
+        nx, ny, nz = n_hat if type(n_hat) is tuple else n_hat.tolist()
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
         self.force_norm = norm
         self.normal_force = fx * nx + fy * ny + fz * nz
@@ -68,15 +73,14 @@ class ForceBackoff:
         self._step = limits.backoff_rate * period
         self._min_fraction = limits.backoff_min_fraction
         self._value: float | None = None
-
-    @property
-    def active(self) -> bool:
-        """True while the desired force is below the configured one."""
-        return self._value is not None
+        #: True while the desired force is below the configured one (read-only; a plain
+        #: attribute, set by :meth:`update`: the log reads it every tick)
+        self.active = False
 
     def reset(self) -> None:
         """Back to the configured desired force (a new contact)."""
         self._value = None
+        self.active = False
 
     def update(self, soft: bool, f_desired: float) -> float:
         """Return the desired force magnitude [N] to use this tick."""
@@ -86,4 +90,5 @@ class ForceBackoff:
         else:
             v = min(f_desired, v + self._step)
         self._value = None if v >= f_desired else v
+        self.active = self._value is not None
         return v

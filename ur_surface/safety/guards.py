@@ -102,8 +102,11 @@ class SampleGuard:
         # last valid sample (lists of floats, never mutated in place)
         self._f, self._v, self._p, self._q, self._qd = z6, z6, z6, z6, z6
         self._ts = 0.0
-        self._quat = (1.0, 0.0, 0.0, 0.0)  # orientation of the last valid pose
-        self._quat_new = self._quat  # orientation of the sample being checked (by _spike)
+        #: orientation ``(w, x, y, z)`` of the valid sample's TCP pose (the pose written into
+        #: ``valid_out``), for :meth:`CommandLimiter.limit` (saves converting it twice a tick);
+        #: read-only, a plain attribute (a property costs ~0.6 k instructions a read)
+        self.quat = (1.0, 0.0, 0.0, 0.0)
+        self._quat_new = self.quat  # orientation of the sample being checked (by _spike)
         self._held = False
         self._hold_count = 0
         self._hold_reason = _NONE
@@ -196,16 +199,7 @@ class SampleGuard:
     def _accept(self, f, v, p, q, qd, ts, quat=None) -> None:
         self._f, self._v, self._p, self._q, self._qd = f, v, p, q, qd
         self._ts = ts
-        self._quat = _quat_from_rotvec(p) if quat is None else quat
-
-    @property
-    def quat(self) -> tuple[float, float, float, float]:
-        """Orientation ``(w, x, y, z)`` of the valid sample's TCP pose.
-
-        The pose written into ``valid_out``; for :meth:`CommandLimiter.limit` (saves
-        converting it twice a tick).
-        """
-        return self._quat
+        self.quat = _quat_from_rotvec(p) if quat is None else quat
 
     def _hold_into(self, raw: RobotState, valid_out: RobotState) -> None:
         """``valid_out`` := last valid vectors + raw status fields (+ raw timestamp if finite)."""
@@ -246,7 +240,7 @@ class SampleGuard:
         if d0 * d0 + d1 * d1 + d2 * d2 > s_pos:
             return FaultCode.SPIKE_POSE
         self._quat_new = q_new = quat_wxyz_from_rotvec(p[3], p[4], p[5])  # kept for _accept
-        if not quat_wxyz_angle(self._quat, q_new) <= self._lim.spike_rotation:
+        if not quat_wxyz_angle(self.quat, q_new) <= self._lim.spike_rotation:
             return FaultCode.SPIKE_POSE
         return _NONE
 
