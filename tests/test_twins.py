@@ -16,7 +16,10 @@ quaternions, because that is several times faster than NumPy on (3,)/(6,) arrays
   :meth:`~ur_surface.feedforward.PathFeedForward.reference`) against NumPy and
   :func:`~ur_surface.feedforward.lead_scale`;
 - the circle path on floats, with its phase shared by ``sample`` and ``sample_rates``, against
-  the NumPy formula and a fresh path.
+  the NumPy formula and a fresh path;
+- the tick's float forms (the paths' ``sample_floats`` / ``rates_floats``, the feed-forward's
+  ``reference_floats``, Algorithm 1 on a rotation's rows) against the array forms, bit for bit,
+  on the circle and on a CSV path that turns.
 """
 
 from __future__ import annotations
@@ -302,3 +305,79 @@ def test_the_circle_on_floats_equals_numpy_and_a_fresh_path(times, ramp, directi
         fresh.sample_rates(t, *again)  # computed afresh
         for x, y in zip(rates, again, strict=True):
             assert x.tolist() == y.tolist()
+
+
+# --- the tick's float forms of the path and the feed-forward against their array forms --------
+
+
+def _turning_csv(tmp_path: Path) -> Path:
+    """A 4 s CSV path in the start tool frame that moves and turns (rz = 0.4 t)."""
+    t = np.arange(0.0, 4.0, 0.01)
+    rows = [(ti, 0.03 * math.sin(ti), 0.02 * (1 - math.cos(ti)), 0.0, 0.0, 0.0, 0.4 * ti)
+            for ti in t]
+    file = tmp_path / "turning.csv"
+    file.write_text("t,x,y,z,rx,ry,rz\n"
+                    + "\n".join(",".join(f"{v:.10f}" for v in r) for r in rows))
+    return file
+
+
+def _paths(tmp_path: Path):
+    from ur_surface.config import CircleParams, CsvPathParams
+    from ur_surface.paths import CirclePath, CsvPath
+
+    start = np.array([0.45, -0.1, 0.22,
+                      *Rotation.from_euler("xyz", [2.9, 0.3, -0.7]).as_rotvec()])
+    circle = CirclePath(CircleParams(radius=0.05, frequency=0.5, ramp_time=2.0))
+    csv = CsvPath(CsvPathParams(file=str(_turning_csv(tmp_path))), period=0.002)
+    for path in (circle, csv):
+        path.reset(start)
+        assert path.plane_normal_xyz == tuple(path.plane_normal_base.tolist())
+    return start, (circle, csv)
+
+
+#: path times: before the start, on and between grid points, in the ramps, after a CSV's end
+TIMES = [-0.5, 0.0, 0.001, 0.002, 0.0031, 1.0, 1.2345, 2.0, 3.999, 4.0, 4.5, 7.3]
+
+
+def test_the_paths_float_forms_are_their_array_forms(tmp_path):
+    _, paths = _paths(tmp_path)
+    for path in paths:
+        for t in TIMES:
+            p, R = np.zeros(3), np.zeros((3, 3))
+            path.sample(t, p, R)
+            p_f, R_f = path.sample_floats(t)
+            assert p_f == tuple(p.tolist()), (type(path).__name__, t)
+            assert R_f == tuple(tuple(row) for row in R.tolist()), (type(path).__name__, t)
+            rates = [np.zeros(3) for _ in range(4)]
+            path.sample_rates(t, *rates)
+            assert path.rates_floats(t) == tuple(tuple(r.tolist()) for r in rates), t
+
+
+def test_the_feedforward_float_reference_is_the_array_reference(tmp_path):
+    from ur_surface.config import Config
+    from ur_surface.controller import AdaptiveAdmittanceController
+    from ur_surface.feedforward import PathFeedForward
+
+    start, paths = _paths(tmp_path)
+    cfg = Config()
+    ctrl = AdaptiveAdmittanceController(cfg.controller, cfg.estimator)
+    # x_e = (1, -2, 3) mm: the tangent-plane shift is not zero
+    ctrl.reset(start, position_d_base=start[:3] - np.array([0.001, -0.002, 0.003]))
+    for path in paths:
+        for tangent in (False, True):
+            ff = PathFeedForward(0.1067, 0.5, tangent, 3.5)
+            for t in TIMES:
+                p, R = np.zeros(3), np.zeros((3, 3))
+                path.sample(t, p, R)
+                R_ref, p_ref = ff.reference(path, ctrl, t, p, R)
+                R_ref, p_ref = R_ref.tolist(), p_ref.tolist()  # buffers: reused by the next
+                p_f, R_f = path.sample_floats(t)
+                R_ref_f, p_ref_f = ff.reference_floats(path, ctrl, t, p_f, R_f)
+                assert p_ref_f == tuple(p_ref), (type(path).__name__, tangent, t)
+                rows = R_ref_f.tolist() if isinstance(R_ref_f, np.ndarray) else R_ref_f
+                assert [list(r) for r in rows] == R_ref, (type(path).__name__, t)
+                # and the controller's step takes either form to the same numbers
+                ctrl.align(R_ref_f)
+                q_floats = ctrl.q_d_wxyz
+                ctrl.align(np.array(R_ref))
+                assert ctrl.q_d_wxyz == q_floats

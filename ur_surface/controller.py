@@ -234,8 +234,12 @@ class AdaptiveAdmittanceController:
         self.status = _ESTIMATE_REFUSED if refused else _OK
         return n_hat
 
-    def align(self, R_ref_base: np.ndarray) -> None:
-        """Algorithm 1 (tool z to ``-n_hat``, closest to ``R_ref_base``) and Algorithm 2 (gains)."""
+    def align(self, R_ref_base: np.ndarray | tuple) -> None:
+        """Algorithm 1 (tool z to ``-n_hat``, closest to ``R_ref_base``) and Algorithm 2 (gains).
+
+        ``R_ref_base`` (3, 3), base frame: an array, or its rows as three tuples of floats (the
+        paths' ``sample_floats``).
+        """
         nx, ny, nz = self.estimator.normal_xyz
         self.q_d_wxyz = align_z_quat_wxyz(-nx, -ny, -nz, R_ref_base)
         # Algorithm 2 is applied inside the admittance step in closed form (step_aligned): the
@@ -270,14 +274,22 @@ class AdaptiveAdmittanceController:
         plane at the compliant point. Call after :meth:`estimate` (uses ``n_hat``) and before
         :meth:`admit` (uses the admittance offset ``x_e`` of the last tick).
         """
-        m = plane_normal_base.tolist()
+        out[0], out[1], out[2] = self.lead_reference_floats(
+            position_d_base.tolist(), velocity_d_base.tolist(), acceleration_d_base.tolist(),
+            lead, plane_normal_base.tolist(), tangent_plane)
+        return out
+
+    def lead_reference_floats(
+        self, position_d_base, velocity_d_base, acceleration_d_base, lead: float,
+        plane_normal_base, tangent_plane: bool,
+    ) -> tuple[float, float, float]:
+        """:meth:`lead_reference` on float triples (x, y, z): returns ``x_ref`` [m], base."""
         shift = _ZERO3
         if tangent_plane:
-            shift = tangent_plane_shift(self.admittance._xs, self.estimator.normal_xyz, m)
-        out[0], out[1], out[2] = lead_point(
-            position_d_base.tolist(), velocity_d_base.tolist(), acceleration_d_base.tolist(),
-            lead, m, shift)
-        return out
+            shift = tangent_plane_shift(
+                self.admittance._xs, self.estimator.normal_xyz, plane_normal_base)
+        return lead_point(position_d_base, velocity_d_base, acceleration_d_base, lead,
+                          plane_normal_base, shift)
 
     def admit(
         self,

@@ -158,12 +158,13 @@ def lead_rotation(
     """``out = Exp(lead w_d + lead^2/4 w_d') R_d`` (3, 3), base-frame angular rates.
 
     ``R_d`` (3, 3) the path's rotation, ``w_d`` (3,) [rad/s] its angular velocity and ``wd_d``
-    (3,) [rad/s^2] its angular acceleration, base frame. Rodrigues' formula on floats; returns
-    ``out`` (a copy of ``R_d`` when the rotation is below 1e-12 rad).
+    (3,) [rad/s^2] its angular acceleration, base frame: arrays, or (the paths' float forms)
+    float triples and ``R_d`` as a tuple of three row tuples. Rodrigues' formula on floats;
+    returns ``out`` (a copy of ``R_d`` when the rotation is below 1e-12 rad).
     """
     c = 0.25 * lead * lead
-    wx, wy, wz = w_d.tolist()
-    ax, ay, az = wd_d.tolist()
+    wx, wy, wz = w_d if type(w_d) is tuple else w_d.tolist()
+    ax, ay, az = wd_d if type(wd_d) is tuple else wd_d.tolist()
     rx, ry, rz = lead * wx + c * ax, lead * wy + c * ay, lead * wz + c * az
     th = math.sqrt(rx * rx + ry * ry + rz * rz)
     if th < 1e-12:
@@ -176,7 +177,7 @@ def lead_rotation(
         (v * kx * ky + s * kz, 1.0 - v * (kx * kx + kz * kz), v * ky * kz - s * kx),
         (v * kx * kz - s * ky, v * ky * kz + s * kx, 1.0 - v * (kx * kx + ky * ky)),
     )
-    Rd = R_d.tolist()
+    Rd = R_d if type(R_d) is tuple else R_d.tolist()
     for i in range(3):
         e0, e1, e2 = E[i]
         for j in range(3):
@@ -207,8 +208,6 @@ class PathFeedForward:
         self.t_end = float(t_end)
         self.active = self.lead_time > 0.0 or self.tangent_plane
         self._ramped = self.ramp > 0.0  # (ramp <= 0: lead_scale is 0 at t_end itself)
-        self._v, self._a = np.zeros(3), np.zeros(3)
-        self._w, self._wd = np.zeros(3), np.zeros(3)
         self._p_ref = np.zeros(3)
         self._R_ref = np.eye(3)
 
@@ -231,7 +230,24 @@ class PathFeedForward:
 
         Returns the rotation for Algorithm 1 (3, 3) and the position reference (3,) for the
         admittance (:meth:`AdaptiveAdmittanceController.admit`'s ``position_ref_base``); views
-        of buffers owned here (``R_d`` and None when inactive). Allocation-free.
+        of buffers owned here (``R_d`` and None when inactive). :meth:`reference_floats` on
+        arrays.
+        """
+        R_ref, p_ref = self.reference_floats(path, controller, t_path, tuple(p_d.tolist()), R_d)
+        if p_ref is None:
+            return R_ref, None
+        out = self._p_ref
+        out[0], out[1], out[2] = p_ref
+        return R_ref, out
+
+    def reference_floats(self, path, controller, t_path: float, p_d, R_d):
+        """The reference of one follow tick, after ``p_d, R_d = path.sample_floats(t_path)``.
+
+        ``p_d`` (x, y, z) [m] and ``R_d`` (the rows, or a (3, 3) array), base frame. Returns
+        ``(R_ref, p_ref)``: the rotation for Algorithm 1 (``R_d`` itself, or the lead rotation
+        in a (3, 3) buffer owned here when the path rotates) and the position reference
+        ``x_ref`` (x, y, z) [m] for :meth:`AdaptiveAdmittanceController.admit`'s
+        ``position_ref_base`` (None when inactive). Allocation-free (floats only).
         """
         if not self.active:
             return R_d, None
@@ -240,12 +256,10 @@ class PathFeedForward:
             lead = self.lead_time  # between the ramps lead_scale is 1.0 exactly
         else:
             lead = self.lead_time * lead_scale(t_path, t_end, ramp)
-        v, a = self._v, self._a
-        path.sample_rates(t_path, v, a, self._w, self._wd)
+        v, a, w, wd = path.rates_floats(t_path)
         R_ref = R_d
         if path.rotates:
-            R_ref = lead_rotation(R_d, self._w, self._wd, lead, self._R_ref)
-        p_ref = controller.lead_reference(
-            p_d, v, a, lead, path.plane_normal_base, self.tangent_plane, self._p_ref
-        )
+            R_ref = lead_rotation(R_d, w, wd, lead, self._R_ref)
+        p_ref = controller.lead_reference_floats(
+            p_d, v, a, lead, path.plane_normal_xyz, self.tangent_plane)
         return R_ref, p_ref

@@ -14,7 +14,9 @@ report's in-plane position error), pointing to the tool's side (``-z`` of the st
 Per-tick work is allocation-free: the circle is evaluated with :mod:`math`; the CSV path is
 resampled once, at :meth:`reset`, on a grid of the nominal control period (positions linearly,
 rotations by scipy's ``Slerp``) and looked up by index, with linear interpolation of positions
-between grid points.
+between grid points. The servo loop uses the float forms, :meth:`sample_floats` and
+:meth:`rates_floats` (the same numbers as :meth:`sample` and :meth:`sample_rates`, returned as
+tuples instead of written into arrays: no NumPy call per tick for the circle).
 """
 
 from __future__ import annotations
@@ -28,6 +30,12 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from ur_surface.config import CircleParams, CsvPathParams, PathConfig
 
+_ZERO3 = (0.0, 0.0, 0.0)
+
+#: a point or vector (x, y, z) and a rotation matrix's rows ((r00, r01, r02), ...), as floats
+Floats3 = tuple[float, float, float]
+Rows3x3 = tuple[Floats3, Floats3, Floats3]
+
 
 class PathError(ValueError):
     """A path file is malformed or does not start at the contact pose."""
@@ -37,6 +45,7 @@ class DesiredPath(Protocol):
     """What the loop needs from a path."""
 
     plane_normal_base: np.ndarray
+    plane_normal_xyz: Floats3  #: the same normal as three floats
     duration: float | None  #: [s] of defined motion (None: periodic, runs forever)
     rotates: bool  #: the orientation changes along the path (its rates may be non-zero)
 
@@ -57,6 +66,14 @@ class DesiredPath(Protocol):
         omega_dot_out: np.ndarray,
     ) -> None:
         """Write the path's rates at ``t`` [s] (velocity, acceleration, angular ones)."""
+        ...
+
+    def sample_floats(self, t: float) -> tuple[Floats3, Rows3x3]:
+        """:meth:`sample` as floats: the position [m] and the orientation's rows, base frame."""
+        ...
+
+    def rates_floats(self, t: float) -> tuple[Floats3, Floats3, Floats3, Floats3]:
+        """:meth:`sample_rates` as floats: velocity, acceleration, angular ones at ``t`` [s]."""
         ...
 
 
@@ -105,8 +122,10 @@ class CirclePath:
         self._y0 = np.array([0.0, 1.0, 0.0])
         self._R0 = np.eye(3)
         self.plane_normal_base = np.array([0.0, 0.0, 1.0])
+        self.plane_normal_xyz = (0.0, 0.0, 1.0)
         self._axes = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))  # x0, y0 as floats (per tick)
         self._p0_floats = (0.0, 0.0, 0.0)
+        self._R0_rows = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))  # R0's rows
         # (t, cos, sin) of the last phase: sample_rates at sample's t reuses them
         self._last = (math.nan, 1.0, 0.0)
 
@@ -118,21 +137,28 @@ class CirclePath:
         self._x0[:] = self._R0[:, 0]
         self._y0[:] = self._R0[:, 1]
         self.plane_normal_base[:] = -self._R0[:, 2]
+        self.plane_normal_xyz = tuple(self.plane_normal_base.tolist())
         self._axes = (tuple(self._x0.tolist()), tuple(self._y0.tolist()))
         self._p0_floats = tuple(self._p0.tolist())
+        self._R0_rows = tuple(tuple(row) for row in self._R0.tolist())
         self._last = (math.nan, 1.0, 0.0)
 
     def sample(self, t: float, position_out: np.ndarray, R_out: np.ndarray) -> None:
         """Write the desired position (3,) [m] and orientation (3, 3) at path time ``t`` [s]."""
+        position_out[0], position_out[1], position_out[2] = self.sample_floats(t)[0]
+        R_out[...] = self._R0
+
+    def sample_floats(self, t: float) -> tuple[Floats3, Rows3x3]:
+        """:meth:`sample` as floats: ``((x, y, z), R_rows)`` [m], base frame.
+
+        ``R_rows`` are the rows of the (held) start orientation, prepared at :meth:`reset`.
+        """
         cos_th, sin_th = self._cos_sin(t)
         a = self._r * (cos_th - 1.0)
         b = self._r * self._dir * sin_th
         p0, p1, p2 = self._p0_floats
         (x0, x1, x2), (y0, y1, y2) = self._axes
-        position_out[0] = p0 + a * x0 + b * y0
-        position_out[1] = p1 + a * x1 + b * y1
-        position_out[2] = p2 + a * x2 + b * y2
-        R_out[...] = self._R0
+        return (p0 + a * x0 + b * y0, p1 + a * x1 + b * y1, p2 + a * x2 + b * y2), self._R0_rows
 
     def _cos_sin(self, t: float) -> tuple[float, float]:
         """Cosine and sine of the phase at ``t`` (kept for the next call at the same ``t``)."""
@@ -157,6 +183,14 @@ class CirclePath:
         Velocity [m/s] and acceleration [m/s^2] of :meth:`sample`'s position; the orientation's
         angular velocity and acceleration are zero (held).
         """
+        v, a, _, _ = self.rates_floats(t)
+        velocity_out[0], velocity_out[1], velocity_out[2] = v
+        acceleration_out[0], acceleration_out[1], acceleration_out[2] = a
+        omega_out.fill(0.0)  # the orientation is held
+        omega_dot_out.fill(0.0)
+
+    def rates_floats(self, t: float) -> tuple[Floats3, Floats3, Floats3, Floats3]:
+        """:meth:`sample_rates` as floats: ``(v, a, omega, omega_dot)``, base frame."""
         cos_th, sin_th = self._cos_sin(t)
         w, wd = _smooth_phase_rates(t, self._omega, self._ramp)
         c, s = self._r * cos_th, self._r * sin_th
@@ -165,12 +199,9 @@ class CirclePath:
         (x0, x1, x2), (y0, y1, y2) = self._axes
         w2 = w * w
         t0, t1, t2 = ta * x0 + tb * y0, ta * x1 + tb * y1, ta * x2 + tb * y2
-        velocity_out[0], velocity_out[1], velocity_out[2] = w * t0, w * t1, w * t2
-        acceleration_out[0] = wd * t0 + w2 * (na * x0 + nb * y0)
-        acceleration_out[1] = wd * t1 + w2 * (na * x1 + nb * y1)
-        acceleration_out[2] = wd * t2 + w2 * (na * x2 + nb * y2)
-        omega_out.fill(0.0)  # the orientation is held
-        omega_dot_out.fill(0.0)
+        acceleration = (wd * t0 + w2 * (na * x0 + nb * y0), wd * t1 + w2 * (na * x1 + nb * y1),
+                        wd * t2 + w2 * (na * x2 + nb * y2))
+        return (w * t0, w * t1, w * t2), acceleration, _ZERO3, _ZERO3  # orientation held
 
 
 def read_pose_csv(file: str | _FsPath) -> np.ndarray:
@@ -242,6 +273,7 @@ class CsvPath:
         self._wd = np.zeros((n, 3))
         self._last = n - 1
         self.plane_normal_base = np.array([0.0, 0.0, 1.0])
+        self.plane_normal_xyz = (0.0, 0.0, 1.0)
         self.rotates = bool(np.ptp(self._data[:, 4:7], axis=0).max() > 0.0)
 
     def reset(self, start_pose_base: np.ndarray) -> None:
@@ -276,6 +308,7 @@ class CsvPath:
         if float(normal @ z_tool) > 0.0:
             normal = -normal
         self.plane_normal_base[:] = normal / np.linalg.norm(normal)
+        self.plane_normal_xyz = tuple(self.plane_normal_base.tolist())
 
     def _grid_rates(self, t: np.ndarray, p_rows: np.ndarray, rots: Rotation) -> None:
         """Velocity, acceleration, angular velocity and acceleration on the grid, base frame.
@@ -341,6 +374,26 @@ class CsvPath:
         else:
             position_out[:] = p[i]
         R_out[:] = self._R[i if frac < 0.5 else i + 1]
+
+    def sample_floats(self, t: float) -> tuple[Floats3, Rows3x3]:
+        """:meth:`sample` as floats: ``((x, y, z), R_rows)`` [m], base frame."""
+        i, frac = self._index(t)
+        if frac > 0.0:
+            (ax, ay, az), (bx, by, bz) = self._p[i : i + 2].tolist()
+            p = (ax + frac * (bx - ax), ay + frac * (by - ay), az + frac * (bz - az))
+        else:
+            p = tuple(self._p[i].tolist())
+        R = self._R[i if frac < 0.5 else i + 1].tolist()
+        return p, (tuple(R[0]), tuple(R[1]), tuple(R[2]))
+
+    def rates_floats(self, t: float) -> tuple[Floats3, Floats3, Floats3, Floats3]:
+        """:meth:`sample_rates` as floats: ``(v, a, omega, omega_dot)``, base frame."""
+        i, frac = self._index(t)
+        if t < 0.0:
+            return _ZERO3, _ZERO3, _ZERO3, _ZERO3
+        j = i if frac < 0.5 else i + 1
+        v, a, w, wd = (tuple(grid[j].tolist()) for grid in (self._v, self._a, self._w, self._wd))
+        return v, a, w, wd
 
 
 def make_path(cfg: PathConfig, period: float) -> CirclePath | CsvPath:

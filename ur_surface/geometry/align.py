@@ -66,11 +66,12 @@ def align_z_to_vector(
 
 
 def align_z_quat_wxyz(
-    zx: float, zy: float, zz: float, R_ref_base: np.ndarray
+    zx: float, zy: float, zz: float, R_ref_base: np.ndarray | tuple
 ) -> tuple[float, float, float, float]:
     """Algorithm 1 (:func:`align_z_to_vector`) on floats, returning a quaternion ``(w, x, y, z)``.
 
     The unit quaternion (``w >= 0``) of the aligned rotation instead of its matrix; base frame.
+    ``R_ref_base`` (3, 3): an array, or its rows as three tuples of floats.
     """
     xx, xy, xz, bx, by, bz, zx, zy, zz = _align_z_axes(zx, zy, zz, R_ref_base)
     x, y, z, w = _quat_from_elements(xx, bx, zx, xy, by, zy, xz, bz, zz)

@@ -323,14 +323,14 @@ class ServoLoop(TickSteps):
             else:
                 excited = self.estimator_guard.check(v_c) and following
             ctrl.estimate(v_c, dt, excited, self.force_ext_base)
-            self.path.sample(t_path, self._p_d, self._R_path)
-            R_ref, p_ref = self._R_path, None
+            p_d, R_d = self.path.sample_floats(t_path)  # floats: no array per tick
+            R_ref, p_ref = R_d, None
             if following:  # the lead ahead of servoL's lag
-                R_ref, p_ref = self.feedforward.reference(
-                    self.path, ctrl, t_path, self._p_d, self._R_path)
+                R_ref, p_ref = self.feedforward.reference_floats(
+                    self.path, ctrl, t_path, p_d, R_d)
             ctrl.align(R_ref)  # Alg. 1 (z to -n_hat) and Alg. 2 (Mp..Ko)
             status = ctrl.admit(
-                self._p_d, wrench, f_desired, dt, self._compliant_stores, p_ref
+                p_d, wrench, f_desired, dt, self._compliant_stores, p_ref
             )  # eq. 16 + ref. [21]
             if not code and status is _ADMITTANCE_REFUSED:
                 code = LoopFault.CONTROLLER
