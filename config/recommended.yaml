@@ -46,6 +46,10 @@ estimator:                    # surface-normal estimator (Sec. III); --estimator
     force_min: 1.0            # [N] below this normal force the estimate is held
     force_noise: 0.3          # [N] F/T noise of the 500 Hz reading
     surface_speed: 0.01       # [m/s] how fast the part may move along its normal
+    fixed_part: true          # the part is clamped and does not move: fusion then learns the F/T
+                              #     drift, the payload error and the contact's give from the
+                              #     sliding, at slow speeds too. Set false for a part that moves
+                              #     (on a turntable, held by a second robot): docs/fusion.md
 
 controller:                   # adaptive admittance (eq. 16, ref. [21]), gains aligned to n_hat
   position:                   # Table II, position; base frame, Algorithm 2

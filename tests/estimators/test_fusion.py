@@ -380,3 +380,39 @@ def test_unit_norm_and_hemisphere_under_random_input():
         n = est.update(rng.normal(size=3) * 10.0 ** rng.uniform(-4, 0.5), DT, f)
         assert abs(math.sqrt(n @ n) - 1.0) < 1e-12
         assert n @ N_TRUE >= 0.0
+
+
+def test_fixed_part_sets_the_static_part_learning_and_an_explicit_value_wins():
+    est = fusion(fixed_part=True)
+    assert est.params["bias_speed"] == 0.01 and est.params["payload_rate"] == 100.0
+    assert fusion(fixed_part=True, bias_speed=0.05).params["bias_speed"] == 0.05
+    default = fusion(bias_speed=None, payload_rate=None)  # the config's null: the defaults
+    assert default.params["bias_speed"] == 0.2 and default.params["payload_rate"] == 0.0
+    assert fusion(fixed_part=False).params == default.params
+    with pytest.raises(ValueError, match="fixed_part"):
+        fusion(fixed_part=-1.0)
+
+
+def test_contact_give_is_not_learned_as_a_force_bias_on_a_fixed_part():
+    # a static plane, the 50 mm circle at 0.5 Hz; the normal force rings with the path
+    # (10 +- 4 N) and the tool sinks into the compliant contact as it rises, n . v = -kappa
+    # df_n/dt (0.2 mm/N: 5 kN/m): periodic with the slip direction, it reads as a force bias
+    # along the slip unless the compliance is learned; no force bias in the data
+    w, kappa = 2.0 * math.pi * 0.5, 2.0e-4
+    vs = circle_velocities(40.0, freq=0.5)
+    t = np.arange(1, len(vs) + 1) * DT
+    f_n = 10.0 + 4.0 * np.sin(w * t + 0.7)
+    vs = vs - kappa * (4.0 * w * np.cos(w * t + 0.7))[:, None] * N_TRUE
+    fs = contact_forces(N_TRUE, vs, f_n=f_n[:, None], noise=0.3)
+    moving = fusion(n0=N_TRUE, bias_speed=0.01, payload_rate=100.0)
+    fixed = fusion(n0=N_TRUE, fixed_part=True)
+    run(moving, vs, fs)
+    run(fixed, vs, fs)
+    def tangent_bias(est):
+        b = np.array([est._bx, est._by, est._bz])
+        return np.linalg.norm(b - (b @ N_TRUE) * N_TRUE)
+
+    # the compliance is learned only in part (its regressor, the force's rate, is noisy):
+    # measured kappa 0.3 of the truth and the spurious bias 0.12 N instead of 0.16 N
+    assert fixed._kappa > 0.2 * kappa
+    assert tangent_bias(fixed) < 0.85 * tangent_bias(moving)

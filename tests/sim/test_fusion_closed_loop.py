@@ -2,17 +2,21 @@
 
 Each test runs the whole session (approach, settle, follow) of :func:`ur_surface_sim.experiment
 .run_job` in process and reads the follower's log. ``config/paper.yaml`` has the cell's force
-errors on at their realistic levels; ``ERRORS_OFF`` switches them all off. The 60 s figures
-over 5 seeds are in the notes (``ur-surface sim``).
+errors on at their realistic levels; ``ERRORS_OFF`` switches them all off. The static parts run
+with what ``config/recommended.yaml`` sets for ``fusion`` (``RECOMMENDED``: a part that does not
+move); the moving plate with ``config/paper.yaml``'s. The figures over 5 seeds (``sim.seed``) at
+30 s and 60 s are in docs/fusion.md.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from ur_surface.log import load_log
 from ur_surface.phases import Phase
@@ -21,6 +25,13 @@ from ur_surface_sim.experiment import SCENARIOS, Job, run_job
 pytestmark = pytest.mark.slow
 
 PAPER = Path(__file__).resolve().parents[2] / "config" / "paper.yaml"
+#: config/recommended.yaml's fusion settings, as overrides on config/paper.yaml (whose sim:
+#: section holds the cell's force errors)
+RECOMMENDED = tuple(
+    f"estimator.fusion.{key}={json.dumps(value)}"
+    for key, value in yaml.safe_load(
+        (PAPER.parent / "recommended.yaml").read_text())["estimator"]["fusion"].items()
+)
 
 #: every force error of config/paper.yaml off (the model-error tests turn one on)
 ERRORS_OFF = (
@@ -58,7 +69,8 @@ def angle_errors_deg(ticks, phase=Phase.FOLLOW):
 @pytest.mark.parametrize("errors", ["realistic", "off"])
 def test_standstill_on_a_plane_tilted_10_deg_aligns_before_the_path_starts(tmp_path, errors):
     extra = ERRORS_OFF if errors == "off" else ()
-    code, message, ticks = run(tmp_path, "fusion", (*STATIC_PLANE_10DEG, *extra), duration=0.5)
+    code, message, ticks = run(tmp_path, "fusion", (*STATIC_PLANE_10DEG, *RECOMMENDED, *extra),
+                               duration=0.5)
     assert code == 0, message
     settle = ticks[ticks["phase"] == int(Phase.SETTLE)]
     t, err = angle_errors_deg(ticks, Phase.SETTLE)
@@ -88,30 +100,32 @@ def test_static_sphere_at_the_papers_speed(tmp_path):
     # R 0.3 m, the 50 mm circle at 0.05 Hz: velocity-only estimators settle on the path plane's
     # normal, asin(0.05 / 0.3) = 9.6 deg off; the force gives the surface normal, within what
     # the payload error leaks as the tool tilts (0.1 kg x g x sin 9.6 deg = 0.16 N: 0.9 deg at
-    # 10 N) and the F/T drift (1.2 deg measured)
-    code, message, ticks = run(tmp_path, "fusion", SPHERE, duration=30.0)
+    # 10 N) and the F/T drift, which fixed_part learns from the slow sliding (30 s: 0.89 deg
+    # measured, 0.54-0.89 over 5 seeds; 1.21 deg with the moving-part defaults)
+    code, message, ticks = run(tmp_path, "fusion", (*SPHERE, *RECOMMENDED), duration=30.0)
     assert code == 0, message
-    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.4
+    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0
 
 
 def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
     # R 0.3 m, the 50 mm circle at 0.5 Hz (157 mm/s): the normal turns at V / R = 0.52 rad/s;
-    # the learned curvature predicts that turn (without it fusion lags by about 3 deg)
-    code, message, ticks = run(tmp_path, "fusion", SPHERE, scenario="fast", duration=10.0)
+    # the learned curvature predicts that turn (without it fusion lags by about 3 deg); the
+    # contact's give (the tool sinks in as the ringing force rises) is learned, else it is
+    # taken for a force bias (30 s: 1.50 deg measured, 1.14-1.51 over 5 seeds)
+    code, message, ticks = run(tmp_path, "fusion", (*SPHERE, *RECOMMENDED), scenario="fast",
+                               duration=30.0)
     assert code == 0, message
     assert np.mean(angle_errors_deg(ticks)[1]) <= 1.5
 
 
-def test_static_cylinder_at_the_papers_speed_on_a_part_that_does_not_move(tmp_path):
+def test_static_cylinder_at_the_papers_speed(tmp_path):
     # R 0.1 m, a 30 mm circle at 0.05 Hz; what limits it is the F/T drift and the payload leak
-    # (0.56 deg without the force errors): told that the part does not move (bias_speed,
-    # payload_rate), fusion learns the drift and the payload's mass error from the velocity at
-    # this slow speed too (1.61 deg with the defaults, 1.37 deg with bias_speed alone)
-    code, message, ticks = run(tmp_path, "fusion", (*CYLINDER, "estimator.fusion.bias_speed=0.01",
-                                                    "estimator.fusion.payload_rate=100"),
-                               duration=30.0)
+    # (0.56 deg without the force errors): on a fixed part fusion learns the drift and the
+    # payload's mass error from the velocity at this slow speed too (30 s: 0.86 deg measured,
+    # 0.64-0.86 over 5 seeds; 1.61 deg with the moving-part defaults)
+    code, message, ticks = run(tmp_path, "fusion", (*CYLINDER, *RECOMMENDED), duration=30.0)
     assert code == 0, message
-    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0  # 0.86 deg measured (0.65-0.86, 5 seeds)
+    assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0
 
 
 # --- each force error alone at three times its realistic level (config/paper.yaml) -----------

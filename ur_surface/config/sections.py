@@ -179,10 +179,15 @@ class FusionParams:
                                    "time", gt=0.0)
     bias_rate: float = spec(0.2, "1/s", "learning rate of the force bias from the velocity "
                             "where the tool slides fast (0: off)", min=0.0)
-    bias_speed: float = spec(0.2, "m/s", "slip speed at which the force bias is learned at half "
-                             "its rate (0.01 on a part that does not move)", gt=0.0)
-    payload_rate: float = spec(0.0, "-", "learning gain of a payload mass error beside the force "
-                               "bias (0: off; 100 on a part that does not move)", min=0.0)
+    fixed_part: bool = spec(False, "-", "the part does not move (clamped): the force errors "
+                            "are learned from slow sliding too (bias_speed 0.01, payload_rate "
+                            "100, contact compliance learned)")
+    bias_speed: float | None = spec(None, "m/s", "slip speed at which the force bias is learned "
+                                    "at half its rate (null: 0.2, or 0.01 with fixed_part)",
+                                    gt=0.0)
+    payload_rate: float | None = spec(None, "-", "learning gain of a payload mass error beside "
+                                      "the force bias (null: 0 = off, or 100 with fixed_part)",
+                                      min=0.0)
 
 
 #: estimator name (``make_estimator``) -> field of :class:`EstimatorConfig` holding its table

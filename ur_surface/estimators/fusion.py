@@ -12,24 +12,25 @@ from collections.abc import Mapping
 from typing import ClassVar
 
 from ur_surface.estimators.base import Estimator
+from ur_surface.estimators.fusion_errors import ForceErrorLearning, G
 
 __all__ = ["Fusion"]
 
 #: parameters that may be zero (friction-free contact, friction learning off)
 _MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass", "rate_gain", "curvature_gain",
-                "bias_rate", "payload_rate")
+                "bias_rate", "payload_rate", "fixed_part")
+#: on a part that does not move (``fixed_part``): the defaults of these keys, when not given
+_FIXED_PART = {"bias_speed": 0.01, "payload_rate": 100.0}
+_COMPLIANCE_RATE = 3.0  #: [1/s] learning rate of the contact compliance (``fixed_part``)
 _D_MAX_SQ = 0.5 ** 2  #: [rad^2] beyond this disagreement the tool is not sliding (see d)
 _ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inertia compensation)
 _MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
-_BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0.15 rad
 #: a normal force below _DIP_HI times its low-passed value weighs less, nothing below _DIP_LO
 _DIP_LO, _DIP_HI = 0.25, 0.6
 _DIP_INV = 1.0 / (_DIP_HI - _DIP_LO)
-_BIAS_FORCE = 0.6  #: [-] ... and only above this fraction of the low-passed normal force
-_G = 9.81  #: [m/s^2] gravity, along -z of the base frame (payload leak)
 
 
-class Fusion(Estimator):
+class Fusion(ForceErrorLearning, Estimator):
     r"""Fuse the contact force direction with the velocity constraint, on S^2.
 
     Measurements, per sample, with ``n`` the estimate, ``f`` the force the environment exerts
@@ -152,6 +153,20 @@ class Fusion(Estimator):
     ``bias_speed`` 0.01). Assumes the base's z-axis is vertical and the tool turned only as
     the estimate did since the zero.
 
+    A part that does not move (``fixed_part`` = 1, from the config's ``true``): the user's
+    word that the part is clamped, the one thing the measurements cannot tell. It sets the
+    defaults ``bias_speed`` 0.01 m/s and ``payload_rate`` 100 (explicit values win) and learns
+    the contact's compliance ``kappa`` [m/N]: the tool sinks into a compliant contact as the
+    normal force rises, ``n . v = -kappa df_n/dt``, which on a circle with a ringing force
+    loop is periodic with the slip direction and would otherwise be learned as a force bias
+    (0.15 N on the 0.5 Hz sphere, its error growing over the run). ``df_n/dt`` is the
+    normal force's dirty derivative (low-passed at 0.1 s), ``h = -df_n/dt / sqrt(|v_t|^2 +
+    slip_speed^2)`` the regressor, ``d <- d - kappa h`` before the bias step and
+    ``kappa <- kappa + dt 3 c q d h / <h^2>`` (normalised LMS, ``<h^2>`` low-passed over
+    ``disagreement_time``, ``kappa`` in [0, 0.01] m/N). Rate: about 3 1/s where the force
+    rings; its regressor's noise (the F/T noise differentiated) makes it learn less than the
+    true compliance (0.02-0.08 of 0.2 mm/N within 30 s in the simulated cell).
+
     Friction (``friction`` = ``mu``, the coefficient the ``identify`` command measures): fixed
     unless ``friction_rate`` > 0, then learned by LMS on the friction ratio along the measured
     velocity, ``mu <- mu + dt friction_rate c g (-(f . v) / (f_n |v|) - mu)`` with
@@ -170,7 +185,7 @@ class Fusion(Estimator):
     ``curvature_gain`` = 3 [1/s^2]; ``curvature_speed`` = 0.02 [m/s]; ``curvature_memory``
     = 10 [s]; ``rate_gain`` = 0 [1/s^2] (off); ``rate_memory`` = 2 [s]; ``bias_rate`` = 0.2
     [1/s]; ``bias_speed`` = 0.2 [m/s] (0.01 on a part that does not move); ``payload_rate``
-    = 0 [-] (off; 100 on a part that does not move).
+    = 0 [-] (off; 100 on a part that does not move); ``fixed_part`` = 0 (a part that moves).
 
     Rate: where the force dominates (at standstill, or sliding slower than ``surface_speed``
     times ``f_n / force_noise``) the error decays at ``gamma`` [1/s] in every tangent direction
@@ -192,7 +207,8 @@ class Fusion(Estimator):
     friction and disagreement unchanged); a missing force (``force_base=None``) is refused too.
 
     Memory: the friction estimate, ``D``, the acceleration filter, the curvature ``W``, the
-    force bias ``b``, the payload error ``dm`` and the turn rate ``r``. Without contact the
+    force bias ``b``, the payload error ``dm``, the compliance ``kappa`` (its force-rate filter)
+    and the turn rate ``r``. Without contact the
     estimate is held; at standstill in contact the turn rate moves it beyond what the force
     does by at most ``|r| rate_memory``
     (:meth:`memory_bound`). Runs at standstill (``runs_at_standstill``).
@@ -221,6 +237,7 @@ class Fusion(Estimator):
         "bias_rate": 0.2,
         "bias_speed": 0.2,
         "payload_rate": 0.0,
+        "fixed_part": 0.0,
     }
 
     def __init__(self, initial_normal, **params: float) -> None:
@@ -245,11 +262,18 @@ class Fusion(Estimator):
         self._inv_tw = 1.0 / p["curvature_memory"]
         self._kb = p["bias_rate"]
         self._vb_sq = p["bias_speed"] ** 2
-        self._kp = p["payload_rate"] / (_G * _G)
+        self._kp = p["payload_rate"] / (G * G)
+        self._kk = _COMPLIANCE_RATE if p["fixed_part"] else 0.0
         self._reset_state()
 
     @classmethod
     def _check_params(cls, params: Mapping[str, float]) -> dict[str, float]:
+        params = {k: v for k, v in params.items() if v is not None}  # null: the default
+        fixed = params.get("fixed_part", 0.0)
+        if isinstance(fixed, bool) or fixed in (0, 1):
+            params["fixed_part"] = float(fixed)
+        if params.get("fixed_part"):
+            params = {**_FIXED_PART, **params}
         zero = {k: params[k] for k in _MAY_BE_ZERO if params.get(k) == 0}
         rest = {k: v for k, v in params.items() if k not in zero}
         out = super()._check_params(rest)
@@ -271,6 +295,10 @@ class Fusion(Estimator):
         self._dm = 0.0  # learned payload mass error [kg]
         self._n0 = (self._nx, self._ny, self._nz)  # the tool axis at the zero (payload leak)
         self._L = (0.0, 0.0, 0.0)  # the payload leak per kg, g - Q g [N/kg], base axes
+        self._kappa = 0.0  # learned contact compliance [m/N]: n . v = -kappa d f_n / dt
+        self._fn_f = 0.0  # f_n low-passed at _FDOT_TAU [N]
+        self._fdot = 0.0  # its rate [N/s]
+        self._h_sq = 0.0  # mean square of the compliance regressor
 
     def _advance(self, vx, vy, vz, speed_sq, dt):  # never called: uses_force routes around it
         return 0.0, 0.0, 0.0
@@ -301,6 +329,8 @@ class Fusion(Estimator):
         # normal over the slip speed; above D_MAX the tool is not sliding but moving along the
         # normal (pressing in, bouncing): the velocity constraint does not hold, v is not used
         d = (ex * tx + ey * ty + ez * tz + s) / math.sqrt(den)
+        if self._kk:
+            self._rate_fn(fn, dt)
         w_f, w_v = self._weights(d, var_f, den, vt_sq, dt)
         if w_v and self._kb:
             self._learn_bias(d, fn, tx, ty, tz, vt_sq, den, c, dt)
@@ -374,33 +404,6 @@ class Fusion(Estimator):
                 b * w4 + h * (iy * tz + iz * ty), b * w5 + k * iz * tz,
             )
         return px, py, pz
-
-    def _learn_bias(self, d, fn, tx, ty, tz, vt_sq, den, c, dt) -> None:
-        """LMS of the force bias ``b`` on the along-slip disagreement ``f_n d = b . u``."""
-        if fn < _BIAS_FORCE * self._fn_lp:
-            return
-        if d > _BIAS_CLIP:  # Huber: an outlier (a bounce) pulls no harder than this
-            d = _BIAS_CLIP
-        elif d < -_BIAS_CLIP:
-            d = -_BIAS_CLIP
-        k = dt * self._kb * c * vt_sq / (vt_sq + self._vb_sq) * fn * d / math.sqrt(den)
-        self._bx += k * tx
-        self._by += k * ty
-        self._bz += k * tz
-        if self._kp:
-            lx, ly, lz = self._L
-            self._dm += self._kp * k * (tx * lx + ty * ly + tz * lz)
-
-    def _payload_bias(self):
-        """The force bias ``b + dm L`` [N]; stores ``L = g - Q g`` [N/kg] (``Q``: n0 to n)."""
-        ox, oy, oz = self._n0
-        nx, ny, nz = self._nx, self._ny, self._nz
-        ax, ay, az = oy * nz - oz * ny, oz * nx - ox * nz, ox * ny - oy * nx  # n0 x n
-        c = ox * nx + oy * ny + oz * nz  # > 0: the estimate stays in n0's hemisphere
-        h = -_G * az / (1.0 + c)  # Q g = c g + a x g + a (a . g) / (1 + c), g = (0, 0, -G)
-        lx, ly, lz = self._L = (_G * ay - ax * h, -_G * ax - ay * h, _G * c - _G - az * h)
-        dm = self._dm
-        return self._bx + dm * lx, self._by + dm * ly, self._bz + dm * lz
 
     def _accelerate(self, vx, vy, vz, dt) -> None:
         """Low-passed finite-difference acceleration of the contact point [m/s^2]."""

@@ -1,0 +1,74 @@
+"""The force errors ``fusion`` learns: a bias, a payload mass error, the contact's compliance.
+
+The learning steps of :class:`ur_surface.estimators.fusion.Fusion` (equations and rates in its
+docstring), kept apart from the fusion itself. Pure maths on the estimator's state.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["ForceErrorLearning", "G"]
+
+_BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0.15 rad
+_BIAS_FORCE = 0.6  #: [-] ... and only above this fraction of the low-passed normal force
+_FDOT_TAU = 0.1  #: [s] the normal force's rate is low-passed at this (compliance)
+_KAPPA_MAX = 0.01  #: [m/N] the learned contact compliance stays in [0, _KAPPA_MAX]
+G = 9.81  #: [m/s^2] gravity, along -z of the base frame (payload leak)
+
+
+class ForceErrorLearning:
+    """Mixin of :class:`~ur_surface.estimators.fusion.Fusion`: the force error learning steps.
+
+    Reads and writes the estimator's state (``_bx``, ``_by``, ``_bz`` [N], ``_dm`` [kg],
+    ``_kappa`` [m/N], ...); see ``Fusion`` for the equations.
+    """
+
+    def _learn_bias(self, d, fn, tx, ty, tz, vt_sq, den, c, dt) -> None:
+        """LMS of the force bias ``b`` on the along-slip disagreement ``f_n d = b . u``."""
+        if fn < _BIAS_FORCE * self._fn_lp:
+            return
+        if self._kk:
+            d = self._learn_compliance(d, den, c, vt_sq, dt)
+        if d > _BIAS_CLIP:  # Huber: an outlier (a bounce) pulls no harder than this
+            d = _BIAS_CLIP
+        elif d < -_BIAS_CLIP:
+            d = -_BIAS_CLIP
+        k = dt * self._kb * c * vt_sq / (vt_sq + self._vb_sq) * fn * d / math.sqrt(den)
+        self._bx += k * tx
+        self._by += k * ty
+        self._bz += k * tz
+        if self._kp:
+            lx, ly, lz = self._L
+            self._dm += self._kp * k * (tx * lx + ty * ly + tz * lz)
+
+    def _rate_fn(self, fn, dt) -> None:
+        """The normal force's rate [N/s]: a dirty derivative, ``s / (tau s + 1)``."""
+        if not self._fn_f:
+            self._fn_f = fn
+        a = dt / (_FDOT_TAU + dt)
+        fdot = (fn - self._fn_f) / (_FDOT_TAU + dt)
+        self._fn_f += a * (fn - self._fn_f)
+        self._fdot = fdot
+
+    def _learn_compliance(self, d, den, c, vt_sq, dt):
+        """Remove ``-kappa f_n' / |v_t|`` from ``d`` and learn ``kappa`` [m/N] by NLMS."""
+        h = -self._fdot / math.sqrt(den)
+        a = dt * self._inv_tau
+        self._h_sq += (a if a < 1.0 else 1.0) * (h * h - self._h_sq)
+        dc = d - self._kappa * h
+        q = vt_sq / (vt_sq + self._vb_sq)
+        k = self._kappa + dt * self._kk * c * q * dc * h / (self._h_sq + 1e-9)
+        self._kappa = 0.0 if k < 0.0 else (_KAPPA_MAX if k > _KAPPA_MAX else k)
+        return dc
+
+    def _payload_bias(self):
+        """The force bias ``b + dm L`` [N]; stores ``L = g - Q g`` [N/kg] (``Q``: n0 to n)."""
+        ox, oy, oz = self._n0
+        nx, ny, nz = self._nx, self._ny, self._nz
+        ax, ay, az = oy * nz - oz * ny, oz * nx - ox * nz, ox * ny - oy * nx  # n0 x n
+        c = ox * nx + oy * ny + oz * nz  # > 0: the estimate stays in n0's hemisphere
+        h = -G * az / (1.0 + c)  # Q g = c g + a x g + a (a . g) / (1 + c), g = (0, 0, -G)
+        lx, ly, lz = self._L = (G * ay - ax * h, -G * ax - ay * h, G * c - G - az * h)
+        dm = self._dm
+        return self._bx + dm * lx, self._by + dm * ly, self._bz + dm * lz
