@@ -8,7 +8,8 @@ quaternions, because that is several times faster than NumPy on (3,)/(6,) arrays
 - Algorithm 1 in quaternion form (:func:`ur_surface.geometry.align_z_quat_wxyz`) against its
   matrix form (:func:`~ur_surface.geometry.align_z_to_vector`);
 - the admittance's float step (:meth:`ur_surface.admittance.Admittance.step_aligned`) against
-  the matrix step (:meth:`~ur_surface.admittance.Admittance.step` with Algorithm 2's matrices);
+  the matrix step (:meth:`~ur_surface.admittance.Admittance.step` with Algorithm 2's matrices),
+  and its constants prepared once per (``dt``, gains) against constants computed afresh;
 - the loop's log packing (:meth:`ur_surface.loop.steps.TickSteps._log`) against a row packed
   by column name;
 - the feed-forward's float reference (:func:`ur_surface.feedforward.lead_point`,
@@ -163,6 +164,23 @@ def test_float_step_equals_matrix_step(steps, rv):
         for x, y in zip((fast.x_e, fast.xd_e, fast.q_e, fast.omega_e, fast.R_e),
                         (full.x_e, full.xd_e, full.q_e, full.omega_e, full.R_e), strict=True):
             np.testing.assert_allclose(x, y, rtol=1e-8, atol=1e-10)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(vec6, unit, st.sampled_from([0.002, 0.0019999999999988916, 0.004])),
+                min_size=2, max_size=30), gains, gains)
+def test_the_prepared_step_constants_are_the_fresh_ones(steps, gp, go):
+    # the same gain tuples every tick and a dt that comes back (the loop's case): the memoised
+    # constants give bit for bit what constants computed afresh each step (new tuples) give
+    kept, fresh = Admittance(), Admittance()
+    for w, n, h in steps:
+        w = np.asarray(w) * [1, 1, 1, 0.1, 0.1, 0.1]
+        assert kept.step_aligned(w, np.asarray(n), gp, go, h) is AdmittanceStatus.OK
+        assert fresh.step_aligned(w, np.asarray(n), tuple(list(gp)), tuple(list(go)),
+                                  h) is AdmittanceStatus.OK
+        for x, y in zip((kept.x_e, kept.xd_e, kept.q_e, kept.omega_e),
+                        (fresh.x_e, fresh.xd_e, fresh.q_e, fresh.omega_e), strict=True):
+            assert x.tolist() == y.tolist()
 
 
 # --- the loop's log packing: the staging row against a row packed by column name ---------------

@@ -119,7 +119,8 @@ class AdaptiveAdmittanceController:
         self._R_tcp = np.eye(3)
         self._rotvec_tcp = (0.0, 0.0, 0.0)  # rotation vector of the last measured pose
         self._R_tcp_stale = False
-        self.contact_velocity_base = np.zeros(3)  #: eq. 2 [m/s] of the last tick
+        self._velocity_own = np.zeros(3)  # contact_velocity's default out
+        self._velocity_out = self._velocity_own  # where the last contact_velocity wrote eq. 2
         #: desired orientation after Algorithm 1, unit quaternion (w, x, y, z), base frame
         self.q_d_wxyz = (1.0, 0.0, 0.0, 0.0)
         #: compliant orientation R_c = R_e R_d of the last :meth:`admit`, (w, x, y, z)
@@ -152,6 +153,14 @@ class AdaptiveAdmittanceController:
     def normal(self) -> np.ndarray:
         """Current outward normal estimate ``n_hat`` (3,), base frame (read-only view)."""
         return self.estimator.normal
+
+    @property
+    def contact_velocity_base(self) -> np.ndarray:
+        """Eq. 2's contact-point velocity (3,) [m/s] of the last :meth:`contact_velocity`.
+
+        Base frame; a copy of what that call wrote into its ``out`` (a new array).
+        """
+        return self._velocity_out.copy()
 
     @property
     def desired_pose_base(self) -> np.ndarray:
@@ -191,8 +200,12 @@ class AdaptiveAdmittanceController:
     def contact_velocity(
         self, tcp_pose_base: np.ndarray, tcp_speed_base: np.ndarray, out: np.ndarray | None = None
     ) -> np.ndarray:
-        """Eq. 2: ``p_c_dot = p_e_dot + S(w) R_e e_r`` (3,) [m/s], base frame."""
-        out = self.contact_velocity_base if out is None else out
+        """Eq. 2: ``p_c_dot = p_e_dot + S(w) R_e e_r`` (3,) [m/s], base frame.
+
+        Written into ``out`` (default: a buffer owned here) and returned;
+        :attr:`contact_velocity_base` reads it back.
+        """
+        out = self._velocity_out = self._velocity_own if out is None else out
         if self._zero_offset:
             p, t = tcp_pose_base, tcp_speed_base
             _, _, _, rx, ry, rz = p.tolist() if type(p) is np.ndarray else [float(c) for c in p]
@@ -209,8 +222,6 @@ class AdaptiveAdmittanceController:
             R = matrix_from_rotvec(tcp_pose_base[3:6], out=self._R_tcp)
             self._R_tcp_stale = False
             contact_point_velocity(tcp_speed_base, R, self.contact_offset_tcp, out=out)
-        if out is not self.contact_velocity_base:
-            self.contact_velocity_base[...] = out
         return out
 
     def estimate(

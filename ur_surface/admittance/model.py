@@ -7,7 +7,12 @@ import math
 
 import numpy as np
 
-from ur_surface.admittance.rates import _aligned_rate, _implicit_rate, _torque_input
+from ur_surface.admittance.rates import (
+    _aligned_constants,
+    _aligned_rate,
+    _implicit_rate,
+    _torque_input,
+)
 from ur_surface.geometry import matrix_from_quat_xyzw, quat_wxyz_multiply, quat_xyzw_from_matrix
 
 __all__ = ["Admittance", "AdmittanceStatus"]
@@ -66,6 +71,10 @@ class Admittance:
         self._qs = (0.0, 0.0, 0.0, 1.0)
         self._ws = (0.0, 0.0, 0.0)
         self._status = AdmittanceStatus.INITIAL
+        # step_aligned_floats' constants, for the last (h, gains) (see _prepare)
+        self._prepared_h = math.nan
+        self._prepared_gains: tuple = (None, None)
+        self._prepared_p = self._prepared_o = ()
         self.reset()
 
     # --- state ------------------------------------------------------------------------------
@@ -246,8 +255,7 @@ class Admittance:
                                         position_gains, orientation_gains, dt)
 
     def step_aligned_floats(
-        self,
-        fx: float, fy: float, fz: float, mx: float, my: float, mz: float,
+        self, fx: float, fy: float, fz: float, mx: float, my: float, mz: float,
         nx: float, ny: float, nz: float,
         position_gains: tuple[float, float, float, float, float, float],
         orientation_gains: tuple[float, float, float, float, float, float],
@@ -256,7 +264,7 @@ class Admittance:
         """:meth:`step_aligned` on floats: the servo loop's path (no array is read or written).
 
         The wrench error ``[f_e; mu_e]`` [N, Nm] and the normal ``n`` (non-zero; normalised
-        here) are in the base frame.
+        here) are in the base frame; the constants of ``h`` and the gains are prepared once.
         """
         try:
             if not 0.0 < dt <= self.MAX_DT:
@@ -267,31 +275,48 @@ class Admittance:
             return self._status
         h = float(dt)
         try:
-            pmf, pmc, pdf, pdc, pkf, pkc = position_gains
-            omf, omc, odf, odc, okf, okc = orientation_gains
+            if not (h == self._prepared_h and position_gains is self._prepared_gains[0]
+                    and orientation_gains is self._prepared_gains[1]):
+                self._prepare(h, position_gains, orientation_gains)
+            pkf, pdk, det_p, pqf, pdq, pisf, pdu = self._prepared_p
+            okf, odk, det_o, oqf, odq, oisf, odu = self._prepared_o
             n2 = nx * nx + ny * ny + nz * nz
             x0x, x0y, x0z = self._xs
             v0x, v0y, v0z = self._vs
             # position: g = f - K x0 with K x = k_f x + (k_c - k_f)(n.x) n / |n|^2
-            kd = (pkc - pkf) * (nx * x0x + ny * x0y + nz * x0z) / n2
+            kd = pdk * (nx * x0x + ny * x0y + nz * x0z) / n2
             v1x, v1y, v1z, det_p = _aligned_rate(
-                nx, ny, nz, n2, pmf, pmc, pdf, pdc, pkf, pkc, v0x, v0y, v0z,
+                nx, ny, nz, n2, det_p, pqf, pdq, pisf, pdu, v0x, v0y, v0z,
                 fx - (pkf * x0x + kd * nx), fy - (pkf * x0y + kd * ny),
                 fz - (pkf * x0z + kd * nz), h,
             )
-            # orientation: y = Ko eps
-            ex, ey, ez, eta = self._qs
+            ex, ey, ez, eta = self._qs  # orientation: y = Ko eps, g = mu - 2 (eta y + eps x y)
             w0x, w0y, w0z = self._ws
-            kd = (okc - okf) * (nx * ex + ny * ey + nz * ez) / n2
+            kd = odk * (nx * ex + ny * ey + nz * ez) / n2
             yx, yy, yz = okf * ex + kd * nx, okf * ey + kd * ny, okf * ez + kd * nz
-            g0, g1, g2 = _torque_input(mx, my, mz, ex, ey, ez, eta, yx, yy, yz)
             w1x, w1y, w1z, det_o = _aligned_rate(
-                nx, ny, nz, n2, omf, omc, odf, odc, okf, okc, w0x, w0y, w0z, g0, g1, g2, h,
+                nx, ny, nz, n2, det_o, oqf, odq, oisf, odu, w0x, w0y, w0z,
+                mx - 2.0 * (eta * yx + ey * yz - ez * yy),
+                my - 2.0 * (eta * yy + ez * yx - ex * yz),
+                mz - 2.0 * (eta * yz + ex * yy - ey * yx), h,
             )
         except (TypeError, ValueError, ZeroDivisionError):
             raise ValueError(_ALIGNED_INPUT_ERROR) from None
         return self._commit(det_p, det_o, x0x, x0y, x0z, v0x, v0y, v0z, v1x, v1y, v1z,
                             ex, ey, ez, eta, w0x, w0y, w0z, w1x, w1y, w1z, h)
+
+    def _prepare(self, h: float, position_gains: tuple, orientation_gains: tuple) -> None:
+        """The step's constants for ``h`` [s] and the gains (:func:`_aligned_constants`).
+
+        Kept until ``h`` or either gain tuple (by identity) changes: the loop's ``dt`` takes
+        few distinct values (the controller's clock steps by one period) and the gains are the
+        config's, so this runs a few times per run instead of every tick.
+        """
+        prepared_p = _aligned_constants(*position_gains, h)
+        prepared_o = _aligned_constants(*orientation_gains, h)
+        self._prepared_p, self._prepared_o = prepared_p, prepared_o
+        self._prepared_h = h
+        self._prepared_gains = (position_gains, orientation_gains)
 
     def _commit(self, det_p, det_o, x0x, x0y, x0z, v0x, v0y, v0z, v1x, v1y, v1z,
                 ex, ey, ez, eta, w0x, w0y, w0z, w1x, w1y, w1z, h) -> AdmittanceStatus:

@@ -73,24 +73,40 @@ def _implicit_rate(M, D, K, v0x, v0y, v0z, g0, g1, g2, h):
     )
 
 
-def _aligned_rate(nx, ny, nz, n2, mf, mc, df, dc, kf, kc, v0x, v0y, v0z, g0, g1, g2, h):
-    """:func:`_implicit_rate` for Algorithm-2 gains ``X = x_f I + (x_c - x_f) n n^T / |n|^2``.
+def _aligned_constants(mf, mc, df, dc, kf, kc, h):
+    """What :func:`_aligned_rate` needs of one part's Algorithm-2 gains and the step ``h`` [s].
 
-    ``S = M + h/2 D + h^2/4 K`` has eigenvalue ``s_f`` across ``n`` (twice) and ``s_c`` along
-    it, so ``S^-1 b = b / s_f + (1/s_c - 1/s_f) (n.b) n / |n|^2``. Returns (v1..., det S).
+    ``S = M + h/2 D + h^2/4 K`` has eigenvalue ``s_f = m_f + p_f`` across ``n`` (twice) and
+    ``s_c = m_c + p_c`` along it (``p = h/2 d + h^2/4 k``), ``M - h/2 D - h^2/4 K`` likewise
+    ``q_f = m_f - p_f`` and ``q_c = m_c - p_c``. Returns ``(k_f, k_c - k_f, det S, q_f,
+    q_c - q_f, 1/s_f, 1/s_c - 1/s_f)``, the last two zero when ``det S`` is zero or not finite
+    (the step is then refused). They change only with ``h`` and the gains: prepared once per
+    (``h``, gains) by :meth:`Admittance.step_aligned_floats`, not every tick.
     """
     a = 0.5 * h
     c = 0.25 * h * h
     pf, pc = a * df + c * kf, a * dc + c * kc
     sf, sc = mf + pf, mc + pc
     det = sf * sf * sc
+    qf = mf - pf
+    if not (abs(det) > 1e-300 and det - det == 0.0):
+        return kf, kc - kf, det, qf, (mc - pc) - qf, 0.0, 0.0
+    isf = 1.0 / sf
+    return kf, kc - kf, det, qf, (mc - pc) - qf, isf, 1.0 / sc - isf
+
+
+def _aligned_rate(nx, ny, nz, n2, det, qf, dq, isf, du, v0x, v0y, v0z, g0, g1, g2, h):
+    """:func:`_implicit_rate` for Algorithm-2 gains ``X = x_f I + (x_c - x_f) n n^T / |n|^2``.
+
+    ``S^-1 b = b / s_f + (1/s_c - 1/s_f) (n.b) n / |n|^2`` and ``(M - P) v0 = q_f v0 +
+    (q_c - q_f) (n.v0) n / |n|^2``, with the constants of :func:`_aligned_constants`
+    (``det, qf, dq, isf, du``). Returns (v1..., det S).
+    """
     if not (abs(det) > 1e-300 and det - det == 0.0):
         return 0.0, 0.0, 0.0, det
-    qf = mf - pf
-    r = ((mc - pc) - qf) * (nx * v0x + ny * v0y + nz * v0z) / n2  # (M - P) v0 = qf v0 + r n
+    r = dq * (nx * v0x + ny * v0y + nz * v0z) / n2  # (M - P) v0 = qf v0 + r n
     bx, by, bz = qf * v0x + r * nx + h * g0, qf * v0y + r * ny + h * g1, qf * v0z + r * nz + h * g2
-    isf = 1.0 / sf
-    u = (1.0 / sc - isf) * (nx * bx + ny * by + nz * bz) / n2
+    u = du * (nx * bx + ny * by + nz * bz) / n2
     return bx * isf + u * nx, by * isf + u * ny, bz * isf + u * nz, det
 
 

@@ -53,6 +53,11 @@ class LogWriter:
         self.row = np.full(width, np.nan)  #: staging row the loop fills each tick
         self._ring = np.full((ring_rows, width), np.nan)
         self._n_ring = ring_rows
+        # commit's copy as one memoryview slice assignment (a memcpy; about two thirds of
+        # numpy's ``ring[k] = row``): the ring flat, the row, the row width
+        self._ring_flat = memoryview(self._ring.reshape(-1))
+        self._row_mv = memoryview(self.row)
+        self._width = width
         self._head = 0  # rows committed (written by the loop's thread only)
         self._tail = 0  # rows written to the journal (writer thread only)
         self.dropped = 0  #: rows lost because the ring was full
@@ -105,7 +110,8 @@ class LogWriter:
         if head - self._tail >= self._n_ring:
             self.dropped += 1
             return False
-        self._ring[head % self._n_ring] = self.row
+        i = (head % self._n_ring) * self._width
+        self._ring_flat[i : i + self._width] = self._row_mv
         self._head = head + 1
         return True
 

@@ -166,7 +166,10 @@ class SampleGuard:
         if not reason:
             if ts > self._ts:  # the usual case: advancing (then the force must live)
                 self._stale_count = 0
-                reason = self._frozen(f)
+                if f != self._f:  # a live reading: _frozen's usual case, without the call
+                    self._frozen_count = 0
+                else:
+                    reason = self._frozen(f)
             else:
                 reason = self._timestamp(ts)
             if reason:
@@ -176,7 +179,9 @@ class SampleGuard:
             self._held = False
             self._hold_count = 0
             self._hold_reason = _NONE
-            self._accept(f, v, p, q, qd, ts, self._quat_new)
+            self._f, self._v, self._p, self._q, self._qd = f, v, p, q, qd  # (_accept, inline)
+            self._ts = ts
+            self.quat = self._quat_new
             if valid_out is not raw:
                 valid_out.copy_from(raw)
             return _NONE
