@@ -406,13 +406,15 @@ def test_contact_give_is_not_learned_as_a_force_bias_on_a_fixed_part():
     fs = contact_forces(N_TRUE, vs, f_n=f_n[:, None], noise=0.3)
     moving = fusion(n0=N_TRUE, bias_speed=0.01, payload_rate=100.0)
     fixed = fusion(n0=N_TRUE, fixed_part=True)
-    run(moving, vs, fs)
-    run(fixed, vs, fs)
+    errors_moving = run(moving, vs, fs, truth=N_TRUE)
+    errors_fixed = run(fixed, vs, fs, truth=N_TRUE)
+
     def tangent_bias(est):
         b = np.array([est._bx, est._by, est._bz])
         return np.linalg.norm(b - (b @ N_TRUE) * N_TRUE)
 
-    # the compliance is learned only in part (its regressor, the force's rate, is noisy):
-    # measured kappa 0.3 of the truth and the spurious bias 0.12 N instead of 0.16 N
-    assert fixed._kappa > 0.2 * kappa
-    assert tangent_bias(fixed) < 0.85 * tangent_bias(moving)
+    # measured: kappa 0.66 of the truth (the F/T noise in the force's rate), the spurious
+    # bias 0.07 N instead of 0.16 N, the error over the last 10 s 0.51 deg instead of 1.01 deg
+    assert fixed._kappa > 0.4 * kappa
+    assert tangent_bias(fixed) < 0.6 * tangent_bias(moving)
+    assert np.mean(errors_fixed[-5000:]) < 0.7 * np.mean(errors_moving[-5000:])

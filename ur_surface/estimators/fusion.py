@@ -164,8 +164,9 @@ class Fusion(ForceErrorLearning, Estimator):
     slip_speed^2)`` the regressor, ``d <- d - kappa h`` before the bias step and
     ``kappa <- kappa + dt 3 c q d h / <h^2>`` (normalised LMS, ``<h^2>`` low-passed over
     ``disagreement_time``, ``kappa`` in [0, 0.01] m/N). Rate: about 3 1/s where the force
-    rings; its regressor's noise (the F/T noise differentiated) makes it learn less than the
-    true compliance (0.02-0.08 of 0.2 mm/N within 30 s in the simulated cell).
+    rings; the regressor is the previous sample's (the current sample's F/T noise is in ``d``
+    too, through the friction term, and would pull ``kappa`` down); the noise in the force's
+    rate makes it learn less than the true compliance (about 2/3 of it in 40 s at 0.3 N).
 
     Friction (``friction`` = ``mu``, the coefficient the ``identify`` command measures): fixed
     unless ``friction_rate`` > 0, then learned by LMS on the friction ratio along the measured
@@ -329,11 +330,11 @@ class Fusion(ForceErrorLearning, Estimator):
         # normal over the slip speed; above D_MAX the tool is not sliding but moving along the
         # normal (pressing in, bouncing): the velocity constraint does not hold, v is not used
         d = (ex * tx + ey * ty + ez * tz + s) / math.sqrt(den)
-        if self._kk:
-            self._rate_fn(fn, dt)
         w_f, w_v = self._weights(d, var_f, den, vt_sq, dt)
         if w_v and self._kb:
             self._learn_bias(d, fn, tx, ty, tz, vt_sq, den, c, dt)
+        if self._kk:  # after: the compliance's regressor holds none of this sample's F/T noise
+            self._rate_fn(fn, dt)
         wsum = w_f + w_v
         self._weight_f = w_f / wsum
         if self._rate > 0.0 and speed_sq > 0.0:
