@@ -160,7 +160,7 @@ class AdaptiveAdmittanceController:
 
         Base frame; a copy of what that call wrote into its ``out`` (a new array).
         """
-        return self._velocity_out.copy()
+        return np.array(self._velocity_out)
 
     @property
     def desired_pose_base(self) -> np.ndarray:
@@ -198,11 +198,13 @@ class AdaptiveAdmittanceController:
 
     # --- the named steps of one tick --------------------------------------------------------
     def contact_velocity(
-        self, tcp_pose_base: np.ndarray, tcp_speed_base: np.ndarray, out: np.ndarray | None = None
-    ) -> np.ndarray:
+        self, tcp_pose_base: np.ndarray, tcp_speed_base: np.ndarray,
+        out: np.ndarray | memoryview | None = None,
+    ) -> np.ndarray | memoryview:
         """Eq. 2: ``p_c_dot = p_e_dot + S(w) R_e e_r`` (3,) [m/s], base frame.
 
-        Written into ``out`` (default: a buffer owned here) and returned;
+        Written into ``out`` (default: a buffer owned here; a float64 array or a writable
+        memoryview of one, whose element stores are cheaper) and returned;
         :attr:`contact_velocity_base` reads it back.
         """
         out = self._velocity_out = self._velocity_own if out is None else out

@@ -113,7 +113,10 @@ class Estimator(ABC):
         #: the estimate ``n_hat`` as three floats (x, y, z), base frame: the same values as
         #: :attr:`normal`, for per-tick readers that work on floats (read-only by convention)
         self.normal_xyz = (0.0, 0.0, 0.0)
-        self._status = UpdateStatus.INITIAL
+        #: :class:`UpdateStatus` of the last update (``INITIAL`` after construction/reset);
+        #: read-only, a plain attribute (the tick reads it twice: a property costs ~0.6 k
+        #: instructions a read)
+        self.status = UpdateStatus.INITIAL
         self.reset(initial_normal)
 
     # --- parameters -------------------------------------------------------------------------
@@ -188,12 +191,12 @@ class Estimator(ABC):
         else:
             tx, ty, tz = self._advance(vx, vy, vz, s2, dt)
         self._apply_step(tx, ty, tz)
-        self._status = _OK
+        self.status = _OK
         return self._view
 
     def _refuse(self, status: UpdateStatus) -> np.ndarray:
         """A refused sample: ``status`` recorded, the estimate (its read-only view) unchanged."""
-        self._status = status
+        self.status = status
         return self._view
 
     def _check_force(self, force_base: object) -> UpdateStatus | None:
@@ -223,15 +226,15 @@ class Estimator(ABC):
 
     def _update_slow(self, velocity_base: object, dt: float, force_base=None) -> np.ndarray:
         if np.iscomplexobj(velocity_base):
-            self._status = UpdateStatus.BAD_SHAPE
+            self.status = UpdateStatus.BAD_SHAPE
             return self._view
         try:
             v = np.asarray(velocity_base, dtype=float)
         except (TypeError, ValueError):
-            self._status = UpdateStatus.BAD_SHAPE
+            self.status = UpdateStatus.BAD_SHAPE
             return self._view
         if v.shape != (3,):
-            self._status = UpdateStatus.BAD_SHAPE
+            self.status = UpdateStatus.BAD_SHAPE
             return self._view
         return self.update(v, dt, force_base)
 
@@ -278,11 +281,6 @@ class Estimator(ABC):
         return self._view
 
     @property
-    def status(self) -> UpdateStatus:
-        """:class:`UpdateStatus` of the last update (``INITIAL`` after construction/reset)."""
-        return self._status
-
-    @property
     def excitation(self) -> float:
         """How much the recent motion can tell about the normal (>= 0; 0 = nothing).
 
@@ -318,7 +316,7 @@ class Estimator(ABC):
         self._max_force_sq = self.MAX_FORCE * self.MAX_FORCE
         self._force = (0.0, 0.0, 0.0)
         self._reset_state()
-        self._status = UpdateStatus.INITIAL
+        self.status = UpdateStatus.INITIAL
 
     def memory_bound(self, dt: float) -> float:
         """Upper bound [rad] on how far the estimate can still move on filter memory alone.
@@ -336,7 +334,7 @@ class Estimator(ABC):
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v:g}" for k, v in self.params.items())
         n = ", ".join(f"{c:+.4f}" for c in self._n)
-        return f"{type(self).__name__}({args}; normal=[{n}], status={self._status.name})"
+        return f"{type(self).__name__}({args}; normal=[{n}], status={self.status.name})"
 
     # --- subclass hooks ---------------------------------------------------------------------
     @abstractmethod

@@ -310,9 +310,10 @@ class ServoLoop(TickSteps):
             code = self._check_speed_scaling()
         if not code:
             state, wrench, dt = self.state, self.wrench_ext_base, self.dt
-            v_c = ctrl.contact_velocity(
-                state.tcp_pose_base, state.tcp_speed_base, self.contact_velocity_base
-            )  # eq. 2
+            ctrl.contact_velocity(
+                state.tcp_pose_base, state.tcp_speed_base, self._velocity_stores
+            )  # eq. 2, into the row through a memoryview; v_c is the row's array view
+            v_c = self.contact_velocity_base
             code, soft = self.force_monitor.check(wrench, ctrl.estimator.normal_xyz)
             f_desired = self.backoff.update(soft, self.f_desired)
             # eq. 4-5/10-11/12-15; only while following: in SETTLE the tool still moves along

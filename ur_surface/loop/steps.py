@@ -61,6 +61,7 @@ class TickSteps:
         self.path_normal_base = w.view("path_normal_base")
         # memoryviews of the columns the tick writes element by element (each store costs
         # about half of numpy's ``a[i] = x``; the arrays above stay for everything else)
+        self._velocity_stores = memoryview(self.contact_velocity_base)
         self._normal_stores = memoryview(self.normal_est)
         self._desired_stores = memoryview(self.desired_pose_base)
         self._compliant_stores = memoryview(self.compliant_pose_base)

@@ -179,10 +179,12 @@ class CommandLimiter:
                 + q_out[3] * q_actual[3])
         if not (self.deviation <= lim.max_pose_deviation and d >= self._cos_half_rot_dev):
             return FaultCode.DEVIATION
-        # tilt of the command's and the actual tool z-axis from the start z-axis
+        # tilt of the command's and the actual tool z-axis from the start z-axis (the actual
+        # one is quat_wxyz_z_axis(q_actual), spelt out: one call less per tick)
         sx, sy, sz = self._z_start
         cx, cy, cz = self._z_cmd = quat_wxyz_z_axis(q_out)
-        zx, zy, zz = quat_wxyz_z_axis(q_actual)
+        w, x, y, z = q_actual
+        zx, zy, zz = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)
         c = self._cos_tilt
         if not (cx * sx + cy * sy + cz * sz >= c and zx * sx + zy * sy + zz * sz >= c):
             return FaultCode.TILT
