@@ -100,8 +100,8 @@ def test_static_sphere_at_the_papers_speed(tmp_path):
     # R 0.3 m, the 50 mm circle at 0.05 Hz: velocity-only estimators settle on the path plane's
     # normal, asin(0.05 / 0.3) = 9.6 deg off; the force gives the surface normal, within what
     # the payload error leaks as the tool tilts (0.1 kg x g x sin 9.6 deg = 0.16 N: 0.9 deg at
-    # 10 N) and the F/T drift, which fixed_part learns from the slow sliding (30 s: 0.89 deg
-    # measured, 0.54-0.89 over 5 seeds; 1.21 deg with the moving-part defaults)
+    # 10 N) and the F/T drift, which fixed_part learns from the slow sliding (30 s: 0.90 deg
+    # measured, 0.55-0.90 over 5 seeds; 1.21 deg with the moving-part defaults)
     code, message, ticks = run(tmp_path, "fusion", (*SPHERE, *RECOMMENDED), duration=30.0)
     assert code == 0, message
     assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0
@@ -111,7 +111,8 @@ def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
     # R 0.3 m, the 50 mm circle at 0.5 Hz (157 mm/s): the normal turns at V / R = 0.52 rad/s;
     # the learned curvature predicts that turn (without it fusion lags by about 3 deg); the
     # contact's give (the tool sinks in as the ringing force rises) is learned, else it is
-    # taken for a force bias (30 s: 1.50 deg measured, 1.14-1.51 over 5 seeds)
+    # taken for a force bias (30 s: 1.47 deg measured, 1.13-1.47 over 5 seeds; 1.57 deg with
+    # the two static-part keys alone)
     code, message, ticks = run(tmp_path, "fusion", (*SPHERE, *RECOMMENDED), scenario="fast",
                                duration=30.0)
     assert code == 0, message
@@ -121,8 +122,8 @@ def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
 def test_static_cylinder_at_the_papers_speed(tmp_path):
     # R 0.1 m, a 30 mm circle at 0.05 Hz; what limits it is the F/T drift and the payload leak
     # (0.56 deg without the force errors): on a fixed part fusion learns the drift and the
-    # payload's mass error from the velocity at this slow speed too (30 s: 0.86 deg measured,
-    # 0.64-0.86 over 5 seeds; 1.61 deg with the moving-part defaults)
+    # payload's mass error from the velocity at this slow speed too (30 s: 0.87 deg measured,
+    # 0.65-0.87 over 5 seeds; 1.61 deg with the moving-part defaults)
     code, message, ticks = run(tmp_path, "fusion", (*CYLINDER, *RECOMMENDED), duration=30.0)
     assert code == 0, message
     assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0

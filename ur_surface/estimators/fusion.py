@@ -23,8 +23,6 @@ _MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass", "rate_gain", "curvatur
 _FIXED_PART = {"bias_speed": 0.01, "payload_rate": 100.0}
 _COMPLIANCE_RATE = 3.0  #: [1/s] learning rate of the contact compliance (``fixed_part``)
 _D_MAX_SQ = 0.5 ** 2  #: [rad^2] beyond this disagreement the tool is not sliding (see d)
-_ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inertia compensation)
-_MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
 #: a normal force below _DIP_HI times its low-passed value weighs less, nothing below _DIP_LO
 _DIP_LO, _DIP_HI = 0.25, 0.6
 _DIP_INV = 1.0 / (_DIP_HI - _DIP_LO)
@@ -159,14 +157,19 @@ class Fusion(ForceErrorLearning, Estimator):
     the contact's compliance ``kappa`` [m/N]: the tool sinks into a compliant contact as the
     normal force rises, ``n . v = -kappa df_n/dt``, which on a circle with a ringing force
     loop is periodic with the slip direction and would otherwise be learned as a force bias
-    (0.15 N on the 0.5 Hz sphere, its error growing over the run). ``df_n/dt`` is the
-    normal force's dirty derivative (low-passed at 0.1 s), ``h = -df_n/dt / sqrt(|v_t|^2 +
+    (0.15 N on the 0.5 Hz sphere, its error growing over the run). ``df_n/dt`` is the normal
+    force's dirty derivative (low-passed at 0.1 s), ``h = -df_n/dt / sqrt(|v_t|^2 +
     slip_speed^2)`` the regressor, ``d <- d - kappa h`` before the bias step and
     ``kappa <- kappa + dt 3 c q d h / <h^2>`` (normalised LMS, ``<h^2>`` low-passed over
     ``disagreement_time``, ``kappa`` in [0, 0.01] m/N). Rate: about 3 1/s where the force
     rings; the regressor is the previous sample's (the current sample's F/T noise is in ``d``
     too, through the friction term, and would pull ``kappa`` down); the noise in the force's
     rate makes it learn less than the true compliance (about 2/3 of it in 40 s at 0.3 N).
+    It also scales the bias step by the low-passed normal force ``f_lp`` instead of ``f_n``:
+    a friction coefficient off by ``d_mu`` adds the constant ``d_mu`` to ``d``, which times a
+    normal force that rings with the path (periodic with the slip direction) would be learned
+    as a bias (0.1 N on the 0.5 Hz sphere); ``f_lp d`` leaves it out and still has ``b`` as
+    its only fixed point.
 
     Friction (``friction`` = ``mu``, the coefficient the ``identify`` command measures): fixed
     unless ``friction_rate`` > 0, then learned by LMS on the friction ratio along the measured
@@ -405,25 +408,6 @@ class Fusion(ForceErrorLearning, Estimator):
                 b * w4 + h * (iy * tz + iz * ty), b * w5 + k * iz * tz,
             )
         return px, py, pz
-
-    def _accelerate(self, vx, vy, vz, dt) -> None:
-        """Low-passed finite-difference acceleration of the contact point [m/s^2]."""
-        prev = self._v_prev
-        self._v_prev = (vx, vy, vz)
-        if prev is None:
-            return
-        a = dt / (_ACCEL_TAU + dt)
-        inv = a / dt
-        self._ax += inv * (vx - prev[0]) - a * self._ax
-        self._ay += inv * (vy - prev[1]) - a * self._ay
-        self._az += inv * (vz - prev[2]) - a * self._az
-
-    def _learn_friction(self, vx, vy, vz, speed_sq, fx, fy, fz, fn, c, dt) -> None:
-        """LMS on the friction ratio along the measured velocity (static surfaces only)."""
-        y = -(fx * vx + fy * vy + fz * vz) / (fn * math.sqrt(speed_sq))
-        g = speed_sq / (speed_sq + self._g_sq)
-        mu = self._mu + dt * self._rate * c * g * (y - self._mu)
-        self._mu = 0.0 if mu < 0.0 else (_MU_MAX if mu > _MU_MAX else mu)
 
     def _excitation(self) -> float:
         return self._fn

@@ -1,4 +1,4 @@
-"""The force errors ``fusion`` learns: a bias, a payload mass error, the contact's compliance.
+"""The force errors ``fusion`` removes: a bias, a payload error, the compliance, inertia, friction.
 
 The learning steps of :class:`ur_surface.estimators.fusion.Fusion` (equations and rates in its
 docstring), kept apart from the fusion itself. Pure maths on the estimator's state.
@@ -10,6 +10,8 @@ import math
 
 __all__ = ["ForceErrorLearning", "G"]
 
+_ACCEL_TAU = 0.02  #: [s] low-pass of the finite-difference acceleration (inertia compensation)
+_MU_MAX = 2.0  #: [-] the learned friction coefficient stays in [0, _MU_MAX]
 _BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0.15 rad
 _BIAS_FORCE = 0.6  #: [-] ... and only above this fraction of the low-passed normal force
 _FDOT_TAU = 0.1  #: [s] the normal force's rate is low-passed at this (compliance)
@@ -34,7 +36,10 @@ class ForceErrorLearning:
             d = _BIAS_CLIP
         elif d < -_BIAS_CLIP:
             d = -_BIAS_CLIP
-        k = dt * self._kb * c * vt_sq / (vt_sq + self._vb_sq) * fn * d / math.sqrt(den)
+        # on a fixed part: the low-passed normal force, so that a constant disagreement (the
+        # friction coefficient's error) does not follow a normal force that rings with the path
+        f = self._fn_lp if self._kk else fn
+        k = dt * self._kb * c * vt_sq / (vt_sq + self._vb_sq) * f * d / math.sqrt(den)
         self._bx += k * tx
         self._by += k * ty
         self._bz += k * tz
@@ -72,3 +77,22 @@ class ForceErrorLearning:
         lx, ly, lz = self._L = (G * ay - ax * h, -G * ax - ay * h, G * c - G - az * h)
         dm = self._dm
         return self._bx + dm * lx, self._by + dm * ly, self._bz + dm * lz
+
+    def _accelerate(self, vx, vy, vz, dt) -> None:
+        """Low-passed finite-difference acceleration of the contact point [m/s^2]."""
+        prev = self._v_prev
+        self._v_prev = (vx, vy, vz)
+        if prev is None:
+            return
+        a = dt / (_ACCEL_TAU + dt)
+        inv = a / dt
+        self._ax += inv * (vx - prev[0]) - a * self._ax
+        self._ay += inv * (vy - prev[1]) - a * self._ay
+        self._az += inv * (vz - prev[2]) - a * self._az
+
+    def _learn_friction(self, vx, vy, vz, speed_sq, fx, fy, fz, fn, c, dt) -> None:
+        """LMS on the friction ratio along the measured velocity (static surfaces only)."""
+        y = -(fx * vx + fy * vy + fz * vz) / (fn * math.sqrt(speed_sq))
+        g = speed_sq / (speed_sq + self._g_sq)
+        mu = self._mu + dt * self._rate * c * g * (y - self._mu)
+        self._mu = 0.0 if mu < 0.0 else (_MU_MAX if mu > _MU_MAX else mu)
