@@ -413,8 +413,8 @@ def test_contact_give_is_not_learned_as_a_force_bias_on_a_fixed_part():
         b = np.array([est._bx, est._by, est._bz])
         return np.linalg.norm(b - (b @ N_TRUE) * N_TRUE)
 
-    # measured: kappa 0.66 of the truth (the F/T noise in the force's rate), the spurious
-    # bias 0.07 N instead of 0.16 N, the error over the last 10 s 0.51 deg instead of 1.01 deg
-    assert fixed._kappa > 0.4 * kappa
-    assert tangent_bias(fixed) < 0.6 * tangent_bias(moving)
-    assert np.mean(errors_fixed[-5000:]) < 0.7 * np.mean(errors_moving[-5000:])
+    # measured: kappa 0.77 of the truth (the F/T noise in the force's rate), the spurious
+    # bias 0.05 N instead of 0.16 N, the error over the last 10 s 0.44 deg instead of 1.01 deg
+    assert fixed._kappa > 0.5 * kappa
+    assert tangent_bias(fixed) < 0.5 * tangent_bias(moving)
+    assert np.mean(errors_fixed[-5000:]) < 0.6 * np.mean(errors_moving[-5000:])

@@ -100,8 +100,8 @@ def test_static_sphere_at_the_papers_speed(tmp_path):
     # R 0.3 m, the 50 mm circle at 0.05 Hz: velocity-only estimators settle on the path plane's
     # normal, asin(0.05 / 0.3) = 9.6 deg off; the force gives the surface normal, within what
     # the payload error leaks as the tool tilts (0.1 kg x g x sin 9.6 deg = 0.16 N: 0.9 deg at
-    # 10 N) and the F/T drift, which fixed_part learns from the slow sliding (30 s: 0.90 deg
-    # measured, 0.55-0.90 over 5 seeds; 1.21 deg with the moving-part defaults)
+    # 10 N) and the F/T drift, which fixed_part learns from the slow sliding (30 s: 0.91 deg
+    # measured, 0.55-0.91 over 5 seeds; 1.21 deg with the moving-part defaults)
     code, message, ticks = run(tmp_path, "fusion", (*SPHERE, *RECOMMENDED), duration=30.0)
     assert code == 0, message
     assert np.mean(angle_errors_deg(ticks)[1]) <= 1.0
@@ -111,7 +111,7 @@ def test_static_sphere_at_ten_times_the_papers_speed(tmp_path):
     # R 0.3 m, the 50 mm circle at 0.5 Hz (157 mm/s): the normal turns at V / R = 0.52 rad/s;
     # the learned curvature predicts that turn (without it fusion lags by about 3 deg); the
     # contact's give (the tool sinks in as the ringing force rises) is learned, else it is
-    # taken for a force bias (30 s: 1.47 deg measured, 1.13-1.47 over 5 seeds; 1.57 deg with
+    # taken for a force bias (30 s: 1.36 deg measured, 1.05-1.36 over 5 seeds; 1.57 deg with
     # the two static-part keys alone)
     code, message, ticks = run(tmp_path, "fusion", (*SPHERE, *RECOMMENDED), scenario="fast",
                                duration=30.0)

@@ -21,7 +21,7 @@ _MAY_BE_ZERO = ("friction", "friction_rate", "tool_mass", "rate_gain", "curvatur
                 "bias_rate", "payload_rate", "fixed_part")
 #: on a part that does not move (``fixed_part``): the defaults of these keys, when not given
 _FIXED_PART = {"bias_speed": 0.01, "payload_rate": 100.0}
-_COMPLIANCE_RATE = 3.0  #: [1/s] learning rate of the contact compliance (``fixed_part``)
+_COMPLIANCE_RATE = 0.1  #: [1/s] learning rate of the contact compliance (``fixed_part``)
 _D_MAX_SQ = 0.5 ** 2  #: [rad^2] beyond this disagreement the tool is not sliding (see d)
 #: a normal force below _DIP_HI times its low-passed value weighs less, nothing below _DIP_LO
 _DIP_LO, _DIP_HI = 0.25, 0.6
@@ -160,11 +160,13 @@ class Fusion(ForceErrorLearning, Estimator):
     (0.15 N on the 0.5 Hz sphere, its error growing over the run). ``df_n/dt`` is the normal
     force's dirty derivative (low-passed at 0.1 s), ``h = -df_n/dt / sqrt(|v_t|^2 +
     slip_speed^2)`` the regressor, ``d <- d - kappa h`` before the bias step and
-    ``kappa <- kappa + dt 3 c q d h / <h^2>`` (normalised LMS, ``<h^2>`` low-passed over
-    ``disagreement_time``, ``kappa`` in [0, 0.01] m/N). Rate: about 3 1/s where the force
-    rings; the regressor is the previous sample's (the current sample's F/T noise is in ``d``
-    too, through the friction term, and would pull ``kappa`` down); the noise in the force's
-    rate makes it learn less than the true compliance (about 2/3 of it in 40 s at 0.3 N).
+    ``kappa <- kappa + dt 0.1 c d h / <h^2>`` (normalised LMS, ``<h^2>`` low-passed over
+    ``disagreement_time``, ``kappa`` in [0, 0.01] m/N), only while sliding faster than
+    0.05 m/s (slower, ``h`` and ``d`` are large and noisy). Rate: about 0.1 1/s where the force
+    rings (faster, its noise makes it learn less of it); the regressor is the previous
+    sample's (the current sample's F/T noise is in ``d`` too, through the friction term, and
+    would pull ``kappa`` down). On a synthetic 0.5 Hz circle it learns 0.77 of the truth in
+    40 s; in the simulated cell it reaches about half of it, then drifts down.
     It also scales the bias step by the low-passed normal force ``f_lp`` instead of ``f_n``:
     a friction coefficient off by ``d_mu`` adds the constant ``d_mu`` to ``d``, which times a
     normal force that rings with the path (periodic with the slip direction) would be learned

@@ -19,6 +19,9 @@ _KAPPA_MAX = 0.01  #: [m/N] the learned contact compliance stays in [0, _KAPPA_M
 G = 9.81  #: [m/s^2] gravity, along -z of the base frame (payload leak)
 
 
+_KAPPA_SPEED_SQ = 0.05 ** 2  #: [m^2/s^2] the compliance is learned only sliding faster
+
+
 class ForceErrorLearning:
     """Mixin of :class:`~ur_surface.estimators.fusion.Fusion`: the force error learning steps.
 
@@ -59,11 +62,12 @@ class ForceErrorLearning:
     def _learn_compliance(self, d, den, c, vt_sq, dt):
         """Remove ``-kappa f_n' / |v_t|`` from ``d`` and learn ``kappa`` [m/N] by NLMS."""
         h = -self._fdot / math.sqrt(den)
+        dc = d - self._kappa * h
+        if vt_sq < _KAPPA_SPEED_SQ:  # slow: h is large and noisy, d too; not learned from
+            return dc
         a = dt * self._inv_tau
         self._h_sq += (a if a < 1.0 else 1.0) * (h * h - self._h_sq)
-        dc = d - self._kappa * h
-        q = vt_sq / (vt_sq + self._vb_sq)
-        k = self._kappa + dt * self._kk * c * q * dc * h / (self._h_sq + 1e-9)
+        k = self._kappa + dt * self._kk * c * dc * h / (self._h_sq + 1e-9)
         self._kappa = 0.0 if k < 0.0 else (_KAPPA_MAX if k > _KAPPA_MAX else k)
         return dc
 
