@@ -36,7 +36,7 @@ Dynamics:
 ``Mp, Dp, Mo, Do`` are positive definite and ``Kp, Ko`` positive semidefinite (3, 3) matrices,
 full, and may change every tick (they are re-aligned to the normal each tick).
 :meth:`Admittance.step_aligned` takes the same gains in Algorithm 2's form instead (the normal
-and the free/contact values; about a third cheaper, and no matrices to align).
+and the free/contact values; about half the cost, and no matrices to align).
 
 Integrator (one :meth:`Admittance.step` per tick, step ``h = dt``, wrench held constant over
 the step): the trapezoidal rule (Newmark average acceleration; Tustin), second order and
@@ -65,8 +65,10 @@ returns a status, the state is left exactly as it was, and the loop must treat i
 
 Per tick: the step works on Python floats (faster than numpy on 3x3 matrices) and allocates no
 arrays; the state is held as tuples of floats. :meth:`Admittance.step_aligned_floats` and
-:meth:`Admittance.compliant_pose_floats` are the float-only path of the servo loop; the array
-properties (``x_e`` ... ``R_e``) are read-only copies built when read.
+:meth:`Admittance.compliant_pose_floats` are the float-only path of the servo loop (the
+constants of the trapezoidal system, which depend only on ``dt`` and the gains, are prepared
+once per ``dt`` and gain set, not every tick); the array properties (``x_e`` ... ``R_e``) are
+read-only copies built when read.
 """
 
 from ur_surface.admittance.model import Admittance, AdmittanceStatus

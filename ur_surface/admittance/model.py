@@ -241,7 +241,7 @@ class Admittance:
         part are ``(m_free, m_contact, d_free, d_contact, k_free, k_contact)`` (Table II
         order of :class:`ur_surface.config.AxisGains` fields: m, d, k). The result equals
         :meth:`step` with the matrices of :func:`ur_surface.geometry.align_gain_matrix` (to
-        rounding), about a third cheaper: the trapezoidal system ``M + h/2 D + h^2/4 K`` has
+        rounding), about half the cost: the trapezoidal system ``M + h/2 D + h^2/4 K`` has
         the same structure, so it is solved in closed form (``1/s_free`` across ``n``,
         ``1/s_contact`` along it) instead of by cofactors, and nothing is converted from
         arrays. ``n_base`` (3,) is normalised here (non-zero). Refusals as in :meth:`step`.
