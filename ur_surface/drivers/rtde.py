@@ -364,11 +364,13 @@ class RTDEDriver(RTDECommands, Driver):
     def _servo_stop(self, deceleration: float) -> None:
         # on a lost link the robot-side watchdog stops the arm (see the module docstring)
         if self._link_alive() and self.script_running():
-            self._call(self._control.servoStop, deceleration)
+            with captured_fd2():  # the script may stop after the check: ur_rtde would print
+                self._call(self._control.servoStop, deceleration)
 
     def _stop_script(self) -> None:
         if self._link_alive() and self.script_running():
-            self._call(self._control.stopScript)
+            with captured_fd2():  # as in _servo_stop
+                self._call(self._control.stopScript)
 
     def _disconnect(self) -> None:
         """Receive side first (its thread only reads), then control.

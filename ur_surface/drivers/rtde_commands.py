@@ -13,6 +13,7 @@ from ur_surface.drivers.base import (
     RobotStatusBit,
     RuntimeState,
 )
+from ur_surface.drivers.rtde_messages import captured_fd2
 
 __all__ = ["RTDECommands"]
 
@@ -51,8 +52,10 @@ class RTDECommands:
             self._read_state(state)  # a lost or stalled link raises here, mid-move
             if not _free_to_move(state) or not self.script_running():
                 return False
-            self._kick_watchdog()
-            if not self._call(c.getAsyncOperationProgressEx).isAsyncOperationRunning():
+            with captured_fd2():  # a stop between the check above and these calls: no print
+                self._kick_watchdog()
+                running = self._call(c.getAsyncOperationProgressEx).isAsyncOperationRunning()
+            if not running:
                 break
             if time.monotonic() > t_end:
                 self._servo_stop(10.0)
