@@ -134,6 +134,16 @@ def test_subtitle_gives_path_speed_plate_motion_and_gains():
     assert "plate" not in real and "surface motion unknown" in real
 
 
+def test_subtitle_shows_the_estimators_switches_not_its_automatic_values():
+    # fixed_part decides bias_speed and payload_rate when they are null: the figure must say
+    # which (a bool was dropped as a non-number before)
+    cfg = {**SIM_CONFIG, "estimator": {"fusion": {
+        "gamma": 20.0, "bias_speed": None, "payload_rate": None, "fixed_part": True}}}
+    sub = plotting.subtitle([_run("x_fusion", "fusion", config=cfg)])
+    assert "FUSION \u03b3 = 20, fixed_part = true" in sub
+    assert "bias_speed" not in sub and "payload_rate" not in sub
+
+
 def test_servo_lag_share_annotated_where_feed_forward_is_off():
     off = _run()
     note = figures._lag_note([off])

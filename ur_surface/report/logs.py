@@ -191,6 +191,17 @@ def _number(value: object) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
+def _gains(params: dict) -> dict[str, float | str]:
+    """The estimator section's numbers and switches (a null, chosen by a switch, is left out)."""
+    out: dict[str, float | str] = {}
+    for k, v in params.items():
+        if isinstance(v, bool):
+            out[k] = "true" if v else "false"
+        elif _number(v) is not None:
+            out[k] = float(v)
+    return out
+
+
 def _feedforward_time(cfg: dict) -> float:
     """The lead the run used [s]: the key's value; null: the default (servo lag); absent: 0.
 
@@ -214,7 +225,8 @@ def _feedforward_time(cfg: dict) -> float:
 class RunConfig:
     """The config values the report shows (None: not in the log's config)."""
 
-    estimator_gains: dict[str, float]  #: the run's estimator parameters (Table I names)
+    #: the run's estimator parameters (Table I names): numbers, and switches as ``true``/``false``
+    estimator_gains: dict[str, float | str]
     desired_force: float | None  #: controller.desired_force [N]
     lookahead_time: float | None  #: robot.lookahead_time [s] (servoL's tracking delay)
     feedforward_time: float  #: controller.feedforward_time resolved [s]; 0: off or absent
@@ -229,8 +241,7 @@ def run_config(log: LoadedLog, plate_moved: bool) -> RunConfig:
     params = _get(cfg, "estimator", log.label)
     if not isinstance(params, dict):  # the dumped config spells rgd-re as rgd_re
         params = _get(cfg, "estimator", log.label.replace("-", "_"))
-    gains = {k: float(v) for k, v in params.items() if _number(v) is not None} if isinstance(
-        params, dict) else {}
+    gains = _gains(params) if isinstance(params, dict) else {}
     ff = _feedforward_time(cfg)
     return RunConfig(
         estimator_gains=gains,

@@ -105,7 +105,8 @@ def _gains(run: RunErrors) -> str:
         return f"{display_name(run.label)}: gains not in the log"
     greek = {"gamma": "\u03b3", "beta": "\u03b2"}
     return f"{display_name(run.label)} " + ", ".join(
-        f"{greek.get(k, k)} = {v:g}" for k, v in gains.items())
+        f"{greek.get(k, k)} = {v if isinstance(v, str) else format(v, 'g')}"
+        for k, v in gains.items())
 
 
 def subtitle(runs: Sequence[RunErrors], caption: str = "") -> str:
