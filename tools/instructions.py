@@ -106,14 +106,38 @@ def _valgrind(code: str, out_file: str, *options: str) -> subprocess.CompletedPr
     )
 
 
-def count(code: str) -> tuple[int, int]:
-    """(instructions, ticks) of running ``code`` under callgrind (the whole process)."""
-    proc = _valgrind(code, "/dev/null")
-    m = re.search(r"Collected : (\d+)", proc.stderr)
+def count(code: str) -> tuple[int, int, int]:
+    """(instructions of the main thread, of the other threads, ticks) of running ``code``.
+
+    The other threads (a log writer that flushes every 0.2 s of wall time) do more work per
+    tick the slower valgrind runs, so they are counted apart.
+    """
+    with tempfile.TemporaryDirectory(prefix="ur_surface_instr_") as tmp:
+        proc = _valgrind(code, str(Path(tmp) / "callgrind.out"), "--separate-threads=yes")
+        per_thread = _per_thread(Path(tmp))
     t = re.search(r"^ticks (\d+)", proc.stdout, re.MULTILINE)
-    if proc.returncode != 0 or m is None or t is None:
+    if proc.returncode != 0 or 1 not in per_thread or t is None:
         raise SystemExit(f"instructions: the run failed:\n{proc.stderr[-2000:]}")
-    return int(m.group(1)), int(t.group(1))
+    main = per_thread.pop(1)
+    return main, sum(per_thread.values()), int(t.group(1))
+
+
+def _per_thread(directory: Path, trigger: re.Pattern | None = None) -> dict[int, int]:
+    """{thread number: instructions} of the callgrind files in ``directory``.
+
+    ``trigger``: only the files of the dump it names (the markers' client request).
+    """
+    per_thread: dict[int, int] = {}
+    for path in directory.glob("callgrind.out*"):
+        text = path.read_text(errors="replace")
+        if trigger is not None and not trigger.search(text[:20000]):
+            continue
+        thread = re.search(r"^thread: (\d+)", text, re.MULTILINE)
+        total = re.search(r"^(?:summary|totals): (\d+)", text, re.MULTILINE)
+        if thread and total:
+            per_thread[int(thread.group(1))] = per_thread.get(int(thread.group(1)), 0) + int(
+                total.group(1))
+    return per_thread
 
 
 def build_marker(directory: Path) -> Path | None:
@@ -140,15 +164,7 @@ def count_marked(lib: Path, directory: Path, estimator: str | None, warmup: int,
                               warmup=warmup, ticks=ticks, live=live)
     proc = _valgrind(code, str(directory / "callgrind.out"), "--separate-threads=yes")
     trigger = re.compile(r"^desc: Trigger: Client Request: follow ticks$", re.MULTILINE)
-    per_thread: dict[int, int] = {}
-    for path in directory.glob("callgrind.out*"):
-        text = path.read_text(errors="replace")
-        if not trigger.search(text[:20000]):
-            continue
-        thread = re.search(r"^thread: (\d+)", text, re.MULTILINE)
-        total = re.search(r"^(?:summary|totals): (\d+)", text, re.MULTILINE)
-        if thread and total:
-            per_thread[int(thread.group(1))] = int(total.group(1))
+    per_thread = _per_thread(directory, trigger)
     if proc.returncode != 0 or 1 not in per_thread:
         raise SystemExit(f"instructions: the run failed:\n{proc.stderr[-2000:]}")
     return per_thread[1], sum(v for k, v in per_thread.items() if k != 1)
@@ -199,14 +215,16 @@ def main(argv: list[str] | None = None) -> int:
 
         def make(n):
             return SIM.format(config=str(REPO / "config" / "paper.yaml"), n=n)
-    (i1, t1), (i2, t2) = count(make(small)), count(make(large))
+    (i1, o1, t1), (i2, o2, t2) = count(make(small)), count(make(large))
     if t2 <= t1:
         raise SystemExit("instructions: the large run must have more ticks than the small one")
-    per = (i2 - i1) / (t2 - t1)
+    per, others = (i2 - i1) / (t2 - t1), (o2 - o1) / (t2 - t1)
     unit = "FOLLOW tick (tools/bench.py's tick, by difference)" if args.what == "tick" else (
         "2 ms step of the paper experiment (both robots)")
-    print(f"{per / 1e3:.0f} k instructions per {unit}  "
-          f"({i1 / 1e9:.2f} G for {t1} ticks, {i2 / 1e9:.2f} G for {t2} ticks)")
+    print(f"{per / 1e3:.0f} k instructions per {unit} in the main thread  "
+          f"({i1 / 1e9:.2f} G for {t1} ticks, {i2 / 1e9:.2f} G for {t2} ticks); other threads "
+          f"meanwhile {others / 1e3:.0f} k per {'tick' if args.what == 'tick' else 'step'} (the "
+          "log writer: varies with valgrind's speed, may read below 0)")
     return 0
 
 
