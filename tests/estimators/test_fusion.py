@@ -247,6 +247,12 @@ def test_biased_force_while_sliding_fast_leans_on_the_velocity():
     assert est.force_weight < 0.5
 
 
+def tangent_bias(est) -> np.ndarray:
+    """The learned force bias ``b`` [N] (3,) in the true tangent plane, base axes."""
+    b = np.array([est._bx, est._by, est._bz])
+    return b - (b @ N_TRUE) * N_TRUE
+
+
 def test_force_bias_learned_from_the_velocity_while_sliding_fast():
     # the same 1.5 N lateral bias, 90 s: the along-slip disagreement f_n d = b . u sweeps every
     # tangent direction as the slip turns; the learned bias is removed from the force
@@ -255,9 +261,7 @@ def test_force_bias_learned_from_the_velocity_while_sliding_fast():
     fs = contact_forces(N_TRUE, vs, bias=bias, noise=0.3)
     est = fusion(n0=N_TRUE)
     errors = run(est, vs, fs, truth=N_TRUE)
-    learned = np.array([est._bx, est._by, est._bz])
-    tangent = learned - (learned @ N_TRUE) * N_TRUE
-    np.testing.assert_allclose(tangent, bias, atol=0.15)
+    np.testing.assert_allclose(tangent_bias(est), bias, atol=0.15)
     assert np.mean(errors[-5000:]) < math.radians(0.6)
     est.reset()
     assert (est._bx, est._by, est._bz) == (0.0, 0.0, 0.0)
@@ -283,8 +287,7 @@ def test_force_bias_learned_at_the_papers_speed_on_a_part_that_does_not_move():
     errors_default = run(default, vs, fs, truth=N_TRUE)
     est = fusion(n0=N_TRUE, bias_speed=0.01)
     errors = run(est, vs, fs, truth=N_TRUE)
-    learned = np.array([est._bx, est._by, est._bz])
-    np.testing.assert_allclose(learned - (learned @ N_TRUE) * N_TRUE, bias, atol=0.15)
+    np.testing.assert_allclose(tangent_bias(est), bias, atol=0.15)
     assert math.hypot(default._bx, default._by, default._bz) < 0.1
     assert np.mean(errors[-5000:]) < 0.5 * np.mean(errors_default[-5000:])
 
@@ -409,12 +412,8 @@ def test_contact_give_is_not_learned_as_a_force_bias_on_a_fixed_part():
     errors_moving = run(moving, vs, fs, truth=N_TRUE)
     errors_fixed = run(fixed, vs, fs, truth=N_TRUE)
 
-    def tangent_bias(est):
-        b = np.array([est._bx, est._by, est._bz])
-        return np.linalg.norm(b - (b @ N_TRUE) * N_TRUE)
-
     # measured: kappa 0.77 of the truth (the F/T noise in the force's rate), the spurious
     # bias 0.05 N instead of 0.16 N, the error over the last 10 s 0.44 deg instead of 1.01 deg
     assert fixed._kappa > 0.5 * kappa
-    assert tangent_bias(fixed) < 0.5 * tangent_bias(moving)
+    assert np.linalg.norm(tangent_bias(fixed)) < 0.5 * np.linalg.norm(tangent_bias(moving))
     assert np.mean(errors_fixed[-5000:]) < 0.6 * np.mean(errors_moving[-5000:])

@@ -16,10 +16,8 @@ _BIAS_CLIP = 0.15  #: [rad] the bias learns from the disagreement clipped to +-0
 _BIAS_FORCE = 0.6  #: [-] ... and only above this fraction of the low-passed normal force
 _FDOT_TAU = 0.1  #: [s] the normal force's rate is low-passed at this (compliance)
 _KAPPA_MAX = 0.01  #: [m/N] the learned contact compliance stays in [0, _KAPPA_MAX]
-G = 9.81  #: [m/s^2] gravity, along -z of the base frame (payload leak)
-
-
 _KAPPA_SPEED_SQ = 0.05 ** 2  #: [m^2/s^2] the compliance is learned only sliding faster
+G = 9.81  #: [m/s^2] gravity, along -z of the base frame (payload leak)
 
 
 class ForceErrorLearning:
