@@ -1,7 +1,8 @@
 """The control script stops between the driver's check and its call (a protective stop during
 moveL or the stop): ur_rtde then prints "RTDE control script is not running!" itself, straight
-to descriptor 2. The driver's stop path runs such calls with descriptor 2 captured, so the user
-sees the tool's one line about the stop, not ur_rtde's."""
+to descriptor 2. The driver runs such calls (the stop path, arming the watchdog) with descriptor
+2 captured, so the user sees the tool's one line about the stop, not ur_rtde's; a watchdog
+refused by a script that stopped ends the move as that stop, not as an exception."""
 
 from __future__ import annotations
 
@@ -55,4 +56,38 @@ def test_a_script_stopped_after_the_check_prints_nothing_on_the_stop_path(capfd)
     driver._servo_stop(10.0)
     driver._stop_script()
     assert control.calls == ["servoStop", "stopScript"]
+    assert "not running" not in capfd.readouterr().err
+
+
+class StoppingControl(RacingControl):
+    """The script runs at the driver's check and has stopped when setWatchdog arrives."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.running = True
+
+    def isProgramRunning(self) -> bool:  # noqa: N802
+        return self.running
+
+    def setWatchdog(self, frequency: float) -> bool:  # noqa: N802
+        self.running = False
+        return self._refused("setWatchdog")
+
+    def moveL(self, *args) -> bool:  # noqa: N802
+        raise AssertionError("moveL sent to a stopped script")
+
+
+def test_a_stop_before_the_watchdog_is_armed_ends_the_move_as_a_stop(capfd) -> None:
+    # the protective stop at 1 s of the fake (test_move_stops.py) can land here: the move
+    # returns False (the loop then reads the state and names the stop), not a DriverError
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    driver, _ = racing_driver()
+    control = driver._control = StoppingControl()
+    driver.servo = SimpleNamespace(watchdog_min_frequency=10.0)
+    driver.watchdog_armed = False
+    assert driver._move_l(np.zeros(6), 0.1, 0.5) is False
+    assert control.calls == ["setWatchdog"] and not driver.watchdog_armed
     assert "not running" not in capfd.readouterr().err

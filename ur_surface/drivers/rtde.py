@@ -249,15 +249,25 @@ class RTDEDriver(RTDECommands, Driver):
             self._lose(f"lost the RTDE connection to {self.host}: {exc}")
             return False
 
-    def _arm_watchdog(self) -> None:
-        """SetWatchdog once, before the first motion command (DriverError if refused)."""
+    def _arm_watchdog(self) -> bool:
+        """SetWatchdog once, before the first motion command.
+
+        False when the control script stopped meanwhile (a safety stop between the caller's
+        check and this call: the caller's next state read names it); DriverError when the
+        robot refused it with the script running.
+        """
         if self.watchdog_armed:
-            return
+            return True
         f = self.servo.watchdog_min_frequency
-        if not self._call(self._control.setWatchdog, f):
+        with captured_fd2():  # the script may stop after the caller's check: ur_rtde would print
+            ok = self._call(self._control.setWatchdog, f)
+        if not ok:
             self._check_connected()
+            if not self.script_running():
+                return False
             raise DriverError(f"the robot at {self.host} refused setWatchdog({f} Hz)")
         self.watchdog_armed = True
+        return True
 
     # backend hooks --------------------------------------------------------------------------
     def _read_state(self, out: RobotState) -> None:
@@ -298,8 +308,8 @@ class RTDEDriver(RTDECommands, Driver):
         if c is None or not c.isProgramRunning():  # ur_rtde would refuse (and print)
             self._check_connected()
             return False
-        if not self.watchdog_armed:
-            self._arm_watchdog()
+        if not self.watchdog_armed and not self._arm_watchdog():
+            return False
         ok = self._call(
             self._control.servoL,
             target_pose_base.tolist(),

@@ -41,7 +41,8 @@ class RTDECommands:
         if not self.script_running():
             self._check_connected()
             return False
-        self._arm_watchdog()
+        if not self._arm_watchdog():  # the script stopped since the check above
+            return False
         if not self._call(c.moveL, pose_base.tolist(), speed, acceleration, True):
             self._check_connected()
             return False

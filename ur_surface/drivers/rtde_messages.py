@@ -5,9 +5,10 @@ refused`` before its constructors raise, ``RTDEControlInterface: RTDE control sc
 running!`` from every control call made while the script is not running. The RTDE driver never
 makes such a call on purpose (it checks ``isProgramRunning`` first), but the script can stop
 between the check and the call (a protective stop during moveL or the stop). So it runs the
-connect and disconnect steps, the stop path and moveL's wait inside :func:`captured_fd2`, which
-redirects descriptor 2 to a temporary file for the duration and hands back what was written, so
-that the caller can say in one line of its own what went wrong (:func:`connect_failure`).
+connect and disconnect steps, arming the watchdog, the stop path and moveL's wait inside
+:func:`captured_fd2`, which redirects descriptor 2 to a temporary file for the duration and
+hands back what was written, so that the caller can say in one line of its own what went wrong
+(:func:`connect_failure`).
 
 Not per tick: a redirection costs a few system calls.
 """
